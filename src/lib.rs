@@ -1,0 +1,1 @@
+pub use lapack_faer as _;
