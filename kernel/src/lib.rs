@@ -1,1 +1,27 @@
-//! placeholder
+//! # safeswitch-kernel — the trusted checker
+//!
+//! Everything safeswitch certifies is decided here, and only here, in exact rational
+//! arithmetic. The producer (the `safeswitch` crate) searches with floating point — SDP
+//! solvers, eigenvalue routines, least squares — and hands this crate *hints*: rational Gram
+//! matrices, multipliers, levels. The kernel never searches; it recomputes the polynomials the
+//! claim is about and checks identities coefficient by coefficient and semidefiniteness by
+//! exact elimination. A bug in the producer can make a certificate fail to check; only a bug
+//! here could make a false one pass, so this crate is small, has no floating point anywhere,
+//! forbids `unsafe`, and depends only on `num-*`.
+//!
+//! Each checking function names the file under `proofs/` that justifies it.
+
+#![forbid(unsafe_code)]
+
+pub mod limits;
+pub mod poly;
+pub mod psd;
+pub mod sos;
+
+pub use limits::Limits;
+pub use poly::{Exponents, Poly};
+pub use psd::{PsdError, check_pd, check_psd, check_symmetric};
+pub use sos::{
+    BasinCertificate, Gram, KernelError, check_basin, check_equal, check_gram, check_lower_bound,
+    check_sos,
+};

@@ -1,0 +1,301 @@
+//! Exact checking of sum-of-squares identities and of the basin-of-attraction certificate.
+//!
+//! Justification: `proofs/sos-identity.md` (an identity `p = mᵀQm` with `Q ⪰ 0` proves
+//! `p ≥ 0` everywhere) and `proofs/basin-s-procedure.md` (the S-procedure identity proves
+//! decay on the sublevel set).
+
+use crate::limits::Limits;
+use crate::poly::{Exponents, Poly};
+use crate::psd::{PsdError, check_pd, check_psd, check_symmetric};
+use num_rational::BigRational;
+use num_traits::{One, Signed};
+use std::fmt;
+
+/// A Gram certificate `mᵀ Q m`: a list of monomials and a symmetric matrix indexed by them.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Gram {
+    pub basis: Vec<Exponents>,
+    pub matrix: Vec<Vec<BigRational>>,
+}
+
+impl Gram {
+    /// The polynomial `Σᵢⱼ Qᵢⱼ mᵢ mⱼ` (shape already validated).
+    fn polynomial(&self, nvars: usize) -> Poly {
+        let mut p = Poly::zero(nvars);
+        for (i, row) in self.matrix.iter().enumerate() {
+            for (j, qij) in row.iter().enumerate() {
+                let e: Exponents = self.basis[i]
+                    .iter()
+                    .zip(&self.basis[j])
+                    .map(|(a, b)| a + b)
+                    .collect();
+                p.add_term(e, qij.clone());
+            }
+        }
+        p
+    }
+}
+
+/// A failed obligation. `context` names the object ("Q", "primitive G1 / S", …) so that a
+/// user can find it in the certificate.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum KernelError {
+    /// An input exceeds the kernel's size limits (guards against hostile input).
+    Limit { context: String, what: String },
+    /// Inconsistent dimensions.
+    Shape { context: String, what: String },
+    /// A matrix is not symmetric, not PSD, or not PD.
+    Matrix { context: String, error: PsdError },
+    /// `ρ(z*) ≠ z*` in component `component`.
+    NotFixedPoint {
+        component: usize,
+        value: BigRational,
+        expected: BigRational,
+    },
+    /// A scalar outside its admissible range.
+    Range { context: String, what: String },
+    /// The two sides of a claimed identity differ at `monomial`.
+    IdentityMismatch {
+        context: String,
+        monomial: Exponents,
+        lhs: BigRational,
+        rhs: BigRational,
+    },
+}
+
+impl fmt::Display for KernelError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            KernelError::Limit { context, what } => {
+                write!(f, "{context}: size limit exceeded: {what}")
+            }
+            KernelError::Shape { context, what } => write!(f, "{context}: wrong shape: {what}"),
+            KernelError::Matrix { context, error } => write!(f, "matrix {context}: {error}"),
+            KernelError::NotFixedPoint {
+                component,
+                value,
+                expected,
+            } => write!(
+                f,
+                "claimed fixed point is not one: component {component} of the map there is {value}, not {expected}"
+            ),
+            KernelError::Range { context, what } => write!(f, "{context}: {what}"),
+            KernelError::IdentityMismatch {
+                context,
+                monomial,
+                lhs,
+                rhs,
+            } => write!(
+                f,
+                "{context}: identity fails at monomial with exponents {monomial:?}: left side {lhs}, right side {rhs}"
+            ),
+        }
+    }
+}
+
+impl std::error::Error for KernelError {}
+
+fn shape(context: &str, what: String) -> KernelError {
+    KernelError::Shape {
+        context: context.to_string(),
+        what,
+    }
+}
+
+/// Validates the shape of a Gram certificate and checks `Q ⪰ 0` exactly; returns `mᵀQm`.
+pub fn check_gram(
+    context: &str,
+    gram: &Gram,
+    nvars: usize,
+    limits: &Limits,
+) -> Result<Poly, KernelError> {
+    limits.check_matrix(context, &gram.matrix)?;
+    if gram.matrix.len() != gram.basis.len() {
+        return Err(shape(
+            context,
+            format!(
+                "{} basis monomials but a {}-row matrix",
+                gram.basis.len(),
+                gram.matrix.len()
+            ),
+        ));
+    }
+    for (i, m) in gram.basis.iter().enumerate() {
+        if m.len() != nvars {
+            return Err(shape(
+                context,
+                format!(
+                    "basis monomial {i} has {} exponents, expected {nvars}",
+                    m.len()
+                ),
+            ));
+        }
+        if m.iter().map(|&e| u64::from(e)).sum::<u64>() > u64::from(limits.max_degree) {
+            return Err(KernelError::Limit {
+                context: context.to_string(),
+                what: format!("basis monomial {i} has degree above {}", limits.max_degree),
+            });
+        }
+    }
+    check_symmetric(&gram.matrix).map_err(|error| KernelError::Matrix {
+        context: context.to_string(),
+        error,
+    })?;
+    check_psd(&gram.matrix).map_err(|error| KernelError::Matrix {
+        context: context.to_string(),
+        error,
+    })?;
+    Ok(gram.polynomial(nvars))
+}
+
+/// Compares two polynomials coefficient by coefficient, naming the first (in monomial order)
+/// disagreement.
+pub fn check_equal(context: &str, lhs: &Poly, rhs: &Poly) -> Result<(), KernelError> {
+    let diff = lhs.sub(rhs);
+    match diff.terms().next() {
+        None => Ok(()),
+        Some((e, _)) => Err(KernelError::IdentityMismatch {
+            context: context.to_string(),
+            monomial: e.clone(),
+            lhs: lhs.coeff(e),
+            rhs: rhs.coeff(e),
+        }),
+    }
+}
+
+/// `target = mᵀQm` with `Q ⪰ 0`, which proves `target ≥ 0` on all of ℝⁿ.
+pub fn check_sos(
+    context: &str,
+    target: &Poly,
+    gram: &Gram,
+    limits: &Limits,
+) -> Result<(), KernelError> {
+    limits.check_poly(context, target)?;
+    let sos = check_gram(context, gram, target.nvars(), limits)?;
+    check_equal(context, target, &sos)
+}
+
+/// A claimed lower bound `γ ≤ p(x)` for all `x`, proved by `p − γ = mᵀQm`, `Q ⪰ 0`.
+pub fn check_lower_bound(
+    p: &Poly,
+    gamma: &BigRational,
+    gram: &Gram,
+    limits: &Limits,
+) -> Result<(), KernelError> {
+    limits.check_rational("lower bound", gamma)?;
+    let target = p.sub(&Poly::constant(p.nvars(), gamma.clone()));
+    check_sos("lower bound", &target, gram, limits)
+}
+
+/// The claim that `B = {z : V(z) ≤ c}`, `V(z) = (z − z*)ᵀP(z − z*)`, is a basin on which the
+/// polynomial map `ρ` decays: `V(ρ(z)) ≤ λ·V(z)` for every `z ∈ B`, with `0 < λ < 1`.
+///
+/// Proof object (in the shifted coordinates `x = z − z*`, `ρ̃(x) = ρ(x + z*) − z*`,
+/// `V(x) = xᵀPx`): Gram matrices `S ⪰ 0`, `Q ⪰ 0` with
+///
+/// ```text
+///     λ·V − V∘ρ̃ − s·(c − V) = mᵀQm,      s = nᵀSn.
+/// ```
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct BasinCertificate {
+    /// The map components ρ₁…ρₙ in the original coordinates `z`.
+    pub map: Vec<Poly>,
+    pub fixed_point: Vec<BigRational>,
+    /// The Lyapunov matrix `P` (must be symmetric positive definite).
+    pub lyapunov: Vec<Vec<BigRational>>,
+    /// λ, the decay factor per step.
+    pub decay: BigRational,
+    /// c, the level of the basin.
+    pub level: BigRational,
+    /// `S`, the Gram matrix of the S-procedure multiplier `s`.
+    pub multiplier: Gram,
+    /// `Q`, the Gram matrix of the remainder.
+    pub remainder: Gram,
+}
+
+/// The map in shifted coordinates, `ρ̃(x) = ρ(x + z*) − z*`; also checks `ρ(z*) = z*`.
+pub fn shifted_map(map: &[Poly], fixed_point: &[BigRational]) -> Result<Vec<Poly>, KernelError> {
+    let n = fixed_point.len();
+    let shift: Vec<Poly> = (0..n)
+        .map(|i| Poly::var(n, i).add(&Poly::constant(n, fixed_point[i].clone())))
+        .collect();
+    let mut out = Vec::with_capacity(n);
+    for (i, f) in map.iter().enumerate() {
+        let value = f.eval(fixed_point);
+        if value != fixed_point[i] {
+            return Err(KernelError::NotFixedPoint {
+                component: i,
+                value,
+                expected: fixed_point[i].clone(),
+            });
+        }
+        let g = f
+            .compose(&shift, n)
+            .sub(&Poly::constant(n, fixed_point[i].clone()));
+        out.push(g);
+    }
+    Ok(out)
+}
+
+/// Checks a [`BasinCertificate`] exactly.
+pub fn check_basin(cert: &BasinCertificate, limits: &Limits) -> Result<(), KernelError> {
+    let n = cert.fixed_point.len();
+    if n == 0 || n > limits.max_nvars {
+        return Err(KernelError::Limit {
+            context: "state".into(),
+            what: format!("dimension {n} outside 1..={}", limits.max_nvars),
+        });
+    }
+    if cert.map.len() != n {
+        return Err(shape(
+            "map",
+            format!("{} components for a {n}-dimensional state", cert.map.len()),
+        ));
+    }
+    for (i, f) in cert.map.iter().enumerate() {
+        if f.nvars() != n {
+            return Err(shape(
+                "map",
+                format!("component {i} has {} variables, expected {n}", f.nvars()),
+            ));
+        }
+        limits.check_poly(&format!("map component {i}"), f)?;
+    }
+    for (i, x) in cert.fixed_point.iter().enumerate() {
+        limits.check_rational(&format!("fixed point component {i}"), x)?;
+    }
+    limits.check_rational("decay λ", &cert.decay)?;
+    limits.check_rational("level c", &cert.level)?;
+    limits.check_matrix("P", &cert.lyapunov)?;
+    if cert.lyapunov.len() != n {
+        return Err(shape(
+            "P",
+            format!("{} rows, expected {n}", cert.lyapunov.len()),
+        ));
+    }
+    check_pd(&cert.lyapunov).map_err(|error| KernelError::Matrix {
+        context: "P".into(),
+        error,
+    })?;
+    if !cert.decay.is_positive() || cert.decay >= BigRational::one() {
+        return Err(KernelError::Range {
+            context: "decay λ".into(),
+            what: format!("λ = {} is not in (0, 1)", cert.decay),
+        });
+    }
+    if !cert.level.is_positive() {
+        return Err(KernelError::Range {
+            context: "level c".into(),
+            what: format!("c = {} is not positive", cert.level),
+        });
+    }
+    let rho = shifted_map(&cert.map, &cert.fixed_point)?;
+    let xs: Vec<Poly> = (0..n).map(|i| Poly::var(n, i)).collect();
+    let v = Poly::quadratic_form(&cert.lyapunov, &xs, n);
+    let v_rho = Poly::quadratic_form(&cert.lyapunov, &rho, n);
+    let s = check_gram("S", &cert.multiplier, n, limits)?;
+    let c_minus_v = Poly::constant(n, cert.level.clone()).sub(&v);
+    let lhs = v.scale(&cert.decay).sub(&v_rho).sub(&s.mul(&c_minus_v));
+    let rhs = check_gram("Q", &cert.remainder, n, limits)?;
+    check_equal("basin identity λV − V∘ρ̃ − s(c − V) = mᵀQm", &lhs, &rhs)
+}
