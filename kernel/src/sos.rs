@@ -49,8 +49,8 @@ pub enum KernelError {
     /// `ρ(z*) ≠ z*` in component `component`.
     NotFixedPoint {
         component: usize,
-        value: BigRational,
-        expected: BigRational,
+        value: String,
+        expected: String,
     },
     /// A scalar outside its admissible range.
     Range { context: String, what: String },
@@ -58,8 +58,8 @@ pub enum KernelError {
     IdentityMismatch {
         context: String,
         monomial: Exponents,
-        lhs: BigRational,
-        rhs: BigRational,
+        lhs: String,
+        rhs: String,
     },
 }
 
@@ -157,8 +157,8 @@ pub fn check_equal(context: &str, lhs: &Poly, rhs: &Poly) -> Result<(), KernelEr
         Some((e, _)) => Err(KernelError::IdentityMismatch {
             context: context.to_string(),
             monomial: e.clone(),
-            lhs: lhs.coeff(e),
-            rhs: rhs.coeff(e),
+            lhs: lhs.coeff(e).to_string(),
+            rhs: rhs.coeff(e).to_string(),
         }),
     }
 }
@@ -225,8 +225,8 @@ pub fn shifted_map(map: &[Poly], fixed_point: &[BigRational]) -> Result<Vec<Poly
         if value != fixed_point[i] {
             return Err(KernelError::NotFixedPoint {
                 component: i,
-                value,
-                expected: fixed_point[i].clone(),
+                value: value.to_string(),
+                expected: fixed_point[i].to_string(),
             });
         }
         let g = f
