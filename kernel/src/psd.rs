@@ -70,6 +70,7 @@ impl fmt::Display for PsdError {
 impl std::error::Error for PsdError {}
 
 /// Checks that `m` is square and exactly symmetric.
+#[allow(clippy::needless_range_loop)] // (i, j) against (j, i) reads best with indices
 pub fn check_symmetric(m: &[Vec<BigRational>]) -> Result<(), PsdError> {
     let n = m.len();
     for (i, row) in m.iter().enumerate() {
