@@ -1,1 +1,3 @@
 pub use lapack_faer as _;
+pub mod poly;
+pub mod rational;
