@@ -1,0 +1,208 @@
+//! Basin search: certified levels against answers computed independently.
+
+use num_rational::BigRational;
+use safeswitch::basin::{BasinError, BasinOptions, certify_basin};
+use safeswitch::poly::{Monomial, Polynomial};
+use safeswitch::rational::{parse_rational, to_f64};
+use safeswitch_kernel as kernel;
+
+fn r(s: &str) -> BigRational {
+    parse_rational(s).unwrap()
+}
+
+fn poly(nvars: usize, terms: &[(&[u32], &str)]) -> Polynomial<BigRational> {
+    Polynomial::from_terms(
+        nvars,
+        terms.iter().map(|(e, c)| (Monomial::new(e.to_vec()), r(c))),
+    )
+}
+
+/// x⁺ = x/2 + x², V = x²: decay V(ρ(x)) ≤ λV(x) on |x| ≤ √c iff 1/2 + √c ≤ √λ, so the exact
+/// level is c* = (√λ − 1/2)², which tends to 1/4 as λ → 1.
+#[test]
+fn scalar_quadratic_map_reaches_one_quarter() {
+    let map = vec![poly(1, &[(&[1], "1/2"), (&[2], "1")])];
+    let zstar = vec![r("0")];
+    let lambda = r("99999/100000");
+    let options = BasinOptions {
+        decay: Some(lambda.clone()),
+        lyapunov: Some(vec![vec![r("1")]]),
+        ..BasinOptions::default()
+    };
+    let basin = certify_basin(&map, &zstar, &options).expect("basin");
+    let c = to_f64(basin.level());
+    let exact = (to_f64(&lambda).sqrt() - 0.5).powi(2);
+    assert!(c >= 0.999 * 0.25, "level {c} below 0.999/4");
+    assert!(basin.level() <= &r("1/4"), "level {c} above 1/4");
+    assert!(
+        c <= exact * (1.0 + 1e-12),
+        "level {c} above the exact {exact}"
+    );
+    assert!(
+        c >= exact * (1.0 - 1e-4),
+        "level {c} not within 1e-4 of {exact}"
+    );
+    kernel::check_basin(&basin.certificate, &kernel::Limits::default()).expect("kernel accepts");
+}
+
+/// The 2-D map of the test below, in floats.
+fn map2(x: f64, y: f64) -> (f64, f64) {
+    (
+        0.5 * x + 0.2 * y + 0.6 * x * x - 0.3 * x * y,
+        -0.1 * x + 0.4 * y + 0.5 * y * y + 0.4 * x * y,
+    )
+}
+
+/// c* = inf{ V(x) : V(ρ(x)) > λ V(x) } for V = |x|², by a fine search over directions and a
+/// bisection for the first crossing along each ray, then a golden-section refinement in angle.
+fn exact_level_2d(lambda: f64) -> f64 {
+    let crossing = |theta: f64| -> f64 {
+        let (u, v) = (theta.cos(), theta.sin());
+        let g = |t: f64| {
+            let (a, b) = map2(t * u, t * v);
+            a * a + b * b - lambda * t * t
+        };
+        let (mut lo, mut hi) = (1e-9, f64::NAN);
+        let dt = 1e-3;
+        let mut t = dt;
+        while t < 50.0 {
+            if g(t) > 0.0 {
+                hi = t;
+                break;
+            }
+            lo = t;
+            t += dt;
+        }
+        if hi.is_nan() {
+            return f64::INFINITY;
+        }
+        for _ in 0..100 {
+            let m = 0.5 * (lo + hi);
+            if g(m) > 0.0 { hi = m } else { lo = m }
+        }
+        hi * hi
+    };
+    let n = 20_000;
+    let (mut best, mut best_theta) = (f64::INFINITY, 0.0);
+    for k in 0..n {
+        let th = std::f64::consts::TAU * k as f64 / n as f64;
+        let c = crossing(th);
+        if c < best {
+            best = c;
+            best_theta = th;
+        }
+    }
+    let h = std::f64::consts::TAU / n as f64;
+    let (mut a, mut b) = (best_theta - h, best_theta + h);
+    let phi = 0.5 * (5f64.sqrt() - 1.0);
+    for _ in 0..80 {
+        let c1 = b - phi * (b - a);
+        let c2 = a + phi * (b - a);
+        if crossing(c1) < crossing(c2) {
+            b = c2
+        } else {
+            a = c1
+        }
+    }
+    best.min(crossing(0.5 * (a + b)))
+}
+
+#[test]
+fn planar_map_matches_independent_search() {
+    let map = vec![
+        poly(
+            2,
+            &[
+                (&[1, 0], "0.5"),
+                (&[0, 1], "0.2"),
+                (&[2, 0], "0.6"),
+                (&[1, 1], "-0.3"),
+            ],
+        ),
+        poly(
+            2,
+            &[
+                (&[1, 0], "-0.1"),
+                (&[0, 1], "0.4"),
+                (&[0, 2], "0.5"),
+                (&[1, 1], "0.4"),
+            ],
+        ),
+    ];
+    let zstar = vec![r("0"), r("0")];
+    let lambda = r("0.9");
+    let options = BasinOptions {
+        decay: Some(lambda.clone()),
+        lyapunov: Some(vec![vec![r("1"), r("0")], vec![r("0"), r("1")]]),
+        ..BasinOptions::default()
+    };
+    let basin = certify_basin(&map, &zstar, &options).expect("basin");
+    let c = to_f64(basin.level());
+    let exact = exact_level_2d(0.9);
+    assert!(
+        c <= exact * (1.0 + 1e-9),
+        "SoS level {c} exceeds the exact level {exact}"
+    );
+    assert!(
+        c >= exact * (1.0 - 1e-4),
+        "SoS level {c} not within 1e-4 of {exact}"
+    );
+    kernel::check_basin(&basin.certificate, &kernel::Limits::default()).expect("kernel accepts");
+}
+
+#[test]
+fn translated_fixed_point_and_default_lyapunov() {
+    // The same scalar map moved to z* = 3/7: ρ(z) = z* + (z − z*)/2 + (z − z*)².
+    let zs = r("3/7");
+    let x = Polynomial::var(1, 0).sub(&Polynomial::constant(1, zs.clone()));
+    let f = Polynomial::constant(1, zs.clone())
+        .add(&x.scale(&r("1/2")))
+        .add(&x.mul(&x));
+    let basin = certify_basin(&[f], &[zs], &BasinOptions::default()).expect("basin");
+    // Default P is scaled to largest eigenvalue 1, i.e. V = (z − z*)², and λ halfway to 1
+    // from the linear rate 1/4, so c* = (√λ − 1/2)².
+    let lambda = to_f64(basin.decay());
+    assert!(lambda > 0.25 && lambda < 1.0);
+    let exact = (lambda.sqrt() - 0.5).powi(2);
+    let c = to_f64(basin.level());
+    assert!(
+        c <= exact * (1.0 + 1e-9) && c >= exact * (1.0 - 1e-4),
+        "{c} vs {exact}"
+    );
+}
+
+#[test]
+fn unstable_map_is_refused() {
+    let map = vec![poly(1, &[(&[1], "1.2"), (&[2], "1")])];
+    match certify_basin(&map, &[r("0")], &BasinOptions::default()) {
+        Err(BasinError::Unstable { spectral_radius }) => {
+            assert!((spectral_radius - 1.2).abs() < 1e-12)
+        }
+        other => panic!("expected Unstable, got {other:?}"),
+    }
+}
+
+#[test]
+fn false_fixed_point_is_refused() {
+    let map = vec![poly(1, &[(&[0], "1/10"), (&[1], "1/2"), (&[2], "1")])];
+    match certify_basin(&map, &[r("0")], &BasinOptions::default()) {
+        Err(BasinError::NotAFixedPoint {
+            component: 0,
+            residual,
+        }) => assert_eq!(residual, "1/10"),
+        other => panic!("expected NotAFixedPoint, got {other:?}"),
+    }
+}
+
+#[test]
+fn decay_below_linear_rate_is_refused() {
+    let map = vec![poly(1, &[(&[1], "1/2"), (&[2], "1")])];
+    let options = BasinOptions {
+        decay: Some(r("1/5")),
+        ..BasinOptions::default()
+    };
+    assert!(matches!(
+        certify_basin(&map, &[r("0")], &options),
+        Err(BasinError::InvalidDecay { .. })
+    ));
+}
