@@ -170,20 +170,18 @@ pub unsafe extern "C" fn dsyevr_(
                 }
             };
             let count = selected.len();
-            let wv = std::slice::from_raw_parts_mut(w, count);
-            for (dst, src) in wv.iter_mut().zip(selected.clone()) {
-                *dst = values[src];
+            for (k, src) in selected.clone().enumerate() {
+                *w.add(k) = values[src];
             }
             if let Some(v) = vectors.as_ref() {
                 let mut zv = mat_mut(z, nn, count, ldz);
-                let supp = std::slice::from_raw_parts_mut(isuppz, 2 * count);
                 for (col, src) in selected.enumerate() {
                     let vc = v.col(src);
                     zv.rb_mut().col_mut(col).copy_from(vc);
                     let first = (0..nn).find(|&i| vc[i] != 0.0).unwrap_or(0);
                     let last = (0..nn).rfind(|&i| vc[i] != 0.0).unwrap_or(nn - 1);
-                    supp[2 * col] = first as c_int + 1;
-                    supp[2 * col + 1] = last as c_int + 1;
+                    *isuppz.add(2 * col) = first as c_int + 1;
+                    *isuppz.add(2 * col + 1) = last as c_int + 1;
                 }
             }
             *m = count as c_int;
