@@ -24,13 +24,23 @@ fn example_certifies_and_writes_json() {
         .output()
         .unwrap();
     let stdout = String::from_utf8_lossy(&o.stdout);
-    assert!(o.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        o.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     assert!(stdout.contains("kernel: ACCEPTED"), "{stdout}");
     let doc: serde_json::Value = serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
     let level = doc["level"].as_str().unwrap();
-    assert!(level.contains('/') || level.parse::<i64>().is_ok(), "level {level} is not exact");
+    assert!(
+        level.contains('/') || level.parse::<i64>().is_ok(),
+        "level {level} is not exact"
+    );
     // No temporary file is left behind.
-    let names: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name()).collect();
+    let names: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
     assert_eq!(names.len(), 1, "{names:?}");
 }
 
@@ -40,31 +50,55 @@ fn fails_with(args: &[&str], needle: &str) {
     let o = bin().args(args).arg("--out").arg(&out).output().unwrap();
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success(), "succeeded on {args:?}");
-    assert!(stderr.contains(needle), "message for {args:?} lacks {needle:?}: {stderr}");
+    assert!(
+        stderr.contains(needle),
+        "message for {args:?} lacks {needle:?}: {stderr}"
+    );
     assert!(!out.exists(), "output written despite the error");
-    assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 0, "stray files after an error");
+    assert_eq!(
+        std::fs::read_dir(&dir).unwrap().count(),
+        0,
+        "stray files after an error"
+    );
 }
 
 #[test]
 fn nonfinite_coefficient_is_named() {
-    fails_with(&["roa", "--map", "NaN*x0 + x0^2", "--fixed-point", "0"], "NaN");
+    fails_with(
+        &["roa", "--map", "NaN*x0 + x0^2", "--fixed-point", "0"],
+        "NaN",
+    );
     fails_with(&["roa", "--map", "inf*x0", "--fixed-point", "0"], "inf");
 }
 
 #[test]
 fn unstable_map_is_named() {
-    fails_with(&["roa", "--map", "1.5*x0 + x0^2", "--fixed-point", "0"], "spectral radius 1.5");
+    fails_with(
+        &["roa", "--map", "1.5*x0 + x0^2", "--fixed-point", "0"],
+        "spectral radius 1.5",
+    );
 }
 
 #[test]
 fn false_fixed_point_is_named() {
-    fails_with(&["roa", "--map", "1/2*x0 + x0^2", "--fixed-point", "1"], "not one");
+    fails_with(
+        &["roa", "--map", "1/2*x0 + x0^2", "--fixed-point", "1"],
+        "not one",
+    );
 }
 
 #[test]
 fn decay_out_of_range_is_named() {
     fails_with(
-        &["roa", "--map", "1/2*x0 + x0^2", "--fixed-point", "0", "--decay", "1"],
+        &[
+            "roa",
+            "--map",
+            "1/2*x0 + x0^2",
+            "--fixed-point",
+            "0",
+            "--decay",
+            "1",
+        ],
         "decay",
     );
 }
@@ -72,7 +106,13 @@ fn decay_out_of_range_is_named() {
 #[test]
 fn indefinite_lyapunov_matrix_is_named() {
     fails_with(
-        &["roa", "--example", "planar-quadratic", "--lyapunov", "1,0;0,-1"],
+        &[
+            "roa",
+            "--example",
+            "planar-quadratic",
+            "--lyapunov",
+            "1,0;0,-1",
+        ],
         "not symmetric positive definite",
     );
 }
