@@ -17,6 +17,7 @@ pub mod limits;
 pub mod poly;
 pub mod psd;
 pub mod sos;
+pub mod switching;
 
 pub use limits::Limits;
 pub use poly::{Exponents, Poly};
@@ -24,4 +25,7 @@ pub use psd::{PsdError, check_pd, check_psd, check_symmetric};
 pub use sos::{
     BasinCertificate, Gram, KernelError, check_basin, check_equal, check_gram, check_lower_bound,
     check_sos,
+};
+pub use switching::{
+    Disturbance, PairBound, SwitchingCertificate, VerifiedClaims, check_switching,
 };

@@ -48,6 +48,7 @@ pub enum KernelError {
     Matrix { context: String, error: PsdError },
     /// `ρ(z*) ≠ z*` in component `component`.
     NotFixedPoint {
+        context: String,
         component: usize,
         value: String,
         expected: String,
@@ -72,12 +73,13 @@ impl fmt::Display for KernelError {
             KernelError::Shape { context, what } => write!(f, "{context}: wrong shape: {what}"),
             KernelError::Matrix { context, error } => write!(f, "matrix {context}: {error}"),
             KernelError::NotFixedPoint {
+                context,
                 component,
                 value,
                 expected,
             } => write!(
                 f,
-                "claimed fixed point is not one: component {component} of the map there is {value}, not {expected}"
+                "{context}: claimed fixed point is not one: component {component} of the map there is {value}, not {expected}"
             ),
             KernelError::Range { context, what } => write!(f, "{context}: {what}"),
             KernelError::IdentityMismatch {
@@ -94,6 +96,53 @@ impl fmt::Display for KernelError {
 }
 
 impl std::error::Error for KernelError {}
+
+impl KernelError {
+    /// The same error with `outer` prefixed to its context (e.g. the primitive's name).
+    pub fn within(self, outer: &str) -> KernelError {
+        let wrap = |c: String| format!("{outer} / {c}");
+        match self {
+            KernelError::Limit { context, what } => KernelError::Limit {
+                context: wrap(context),
+                what,
+            },
+            KernelError::Shape { context, what } => KernelError::Shape {
+                context: wrap(context),
+                what,
+            },
+            KernelError::Matrix { context, error } => KernelError::Matrix {
+                context: wrap(context),
+                error,
+            },
+            KernelError::Range { context, what } => KernelError::Range {
+                context: wrap(context),
+                what,
+            },
+            KernelError::IdentityMismatch {
+                context,
+                monomial,
+                lhs,
+                rhs,
+            } => KernelError::IdentityMismatch {
+                context: wrap(context),
+                monomial,
+                lhs,
+                rhs,
+            },
+            KernelError::NotFixedPoint {
+                context,
+                component,
+                value,
+                expected,
+            } => KernelError::NotFixedPoint {
+                context: wrap(context),
+                component,
+                value,
+                expected,
+            },
+        }
+    }
+}
 
 fn shape(context: &str, what: String) -> KernelError {
     KernelError::Shape {
@@ -224,6 +273,7 @@ pub fn shifted_map(map: &[Poly], fixed_point: &[BigRational]) -> Result<Vec<Poly
         let value = f.eval(fixed_point);
         if value != fixed_point[i] {
             return Err(KernelError::NotFixedPoint {
+                context: "map".into(),
                 component: i,
                 value: value.to_string(),
                 expected: fixed_point[i].to_string(),
