@@ -13,12 +13,16 @@
 
 #![forbid(unsafe_code)]
 
+pub mod envelope;
 pub mod limits;
 pub mod poly;
 pub mod psd;
 pub mod sos;
 pub mod switching;
 
+pub use envelope::{
+    CanonError, EnvelopeError, MAX_ENVELOPE_BYTES, PAYLOAD_TYPE, canonical_json, open_envelope,
+};
 pub use limits::Limits;
 pub use poly::{Exponents, Poly};
 pub use psd::{PsdError, check_pd, check_psd, check_symmetric};

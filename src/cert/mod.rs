@@ -1,0 +1,3 @@
+//! The certificate file: the signed envelope around the certificate body.
+
+pub mod envelope;
