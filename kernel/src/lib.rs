@@ -7,18 +7,21 @@
 //! claim is about and checks identities coefficient by coefficient and semidefiniteness by
 //! exact elimination. A bug in the producer can make a certificate fail to check; only a bug
 //! here could make a false one pass, so this crate is small, has no floating point anywhere,
-//! forbids `unsafe`, and depends only on `num-*`.
+//! forbids `unsafe`, and depends only on `num-*` (exact arithmetic), `serde_json` (reading the
+//! body), and `ed25519-dalek`, `sha2`, `base64` (the signed envelope).
 //!
 //! Each checking function names the file under `proofs/` that justifies it.
 
 #![forbid(unsafe_code)]
 
+pub mod body;
 pub mod envelope;
 pub mod limits;
 pub mod poly;
 pub mod psd;
 pub mod sos;
 pub mod switching;
+pub mod verify;
 
 pub use envelope::{
     CanonError, EnvelopeError, MAX_ENVELOPE_BYTES, PAYLOAD_TYPE, canonical_json, open_envelope,

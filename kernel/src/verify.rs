@@ -1,0 +1,83 @@
+//! The whole check: envelope bytes + trusted public key → verified claims, or the failed
+//! obligation.
+
+use crate::body::{BodyError, BodyInfo, read_body};
+use crate::envelope::{EnvelopeError, open_envelope};
+use crate::limits::Limits;
+use crate::sos::KernelError;
+use crate::switching::{VerifiedClaims, check_switching};
+use std::fmt;
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum VerifyError {
+    /// The envelope or its signature.
+    Envelope(EnvelopeError),
+    /// The body is malformed.
+    Body(BodyError),
+    /// A claim is false (or unproven by its hints).
+    Obligation(KernelError),
+}
+
+impl fmt::Display for VerifyError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            VerifyError::Envelope(e) => write!(f, "envelope rejected: {e}"),
+            VerifyError::Body(e) => write!(f, "body rejected: {e}"),
+            VerifyError::Obligation(e) => write!(f, "obligation failed: {e}"),
+        }
+    }
+}
+
+impl std::error::Error for VerifyError {}
+
+/// A verified certificate: the claims (all checked exactly) and the informational parts.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Verified {
+    pub claims: VerifiedClaims,
+    pub info: BodyInfo,
+}
+
+/// Opens the envelope with the trusted key, reads the body, checks every obligation.
+pub fn verify_envelope(
+    bytes: &[u8],
+    trusted_key: &[u8; 32],
+    limits: &Limits,
+) -> Result<Verified, VerifyError> {
+    let body = open_envelope(bytes, trusted_key).map_err(VerifyError::Envelope)?;
+    let (cert, info) = read_body(&body, limits).map_err(VerifyError::Body)?;
+    let claims = check_switching(&cert, limits).map_err(VerifyError::Obligation)?;
+    Ok(Verified { claims, info })
+}
+
+impl VerifiedClaims {
+    /// The verified claim in words.
+    pub fn statement(&self) -> String {
+        let names = self.names.join(", ");
+        let mut s = format!(
+            "For the primitives {names}, with V_p(z) = (z − z*_p)ᵀP_p(z − z*_p) and basins B_p = {{V_p ≤ c_p}}:\n\
+             every switching signal with chatter bound N0 ≤ {} and average dwell time Na ≥ {}/{} strides,\n\
+             started anywhere in ∩_p {{V_p ≤ ω}} with ω = {}, keeps the state inside ∩_p int B_p forever",
+            self.n0, self.na_num, self.na_den, self.omega
+        );
+        if self.delta > num_rational::BigRational::from_integer(0.into()) {
+            s.push_str(&format!(
+                ",\neven under disturbances z⁺ = ρ_σ(z) + d with |d| ≤ δ = {}",
+                self.delta
+            ));
+        }
+        s.push_str(&format!(
+            ".\n(λ = {}, κ = {}, μ = {}, r* = {}, ε = {}; c_p = {})",
+            self.decay,
+            self.kappa,
+            self.mu,
+            self.r_star,
+            self.epsilon,
+            self.levels
+                .iter()
+                .map(ToString::to_string)
+                .collect::<Vec<_>>()
+                .join(", ")
+        ));
+        s
+    }
+}
