@@ -1,10 +1,13 @@
 // Links the BLAS/LAPACK symbols that clarabel's SDP cone calls (implemented on faer).
 extern crate lapack_faer;
 pub mod basin;
+pub mod bounds;
 pub mod cert;
+pub mod certify;
 pub mod examples;
 pub mod expr;
 pub mod io;
+pub mod library;
 pub mod poly;
 pub mod rational;
 pub mod sos;

@@ -23,11 +23,41 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Make an Ed25519 signing key: the secret at KEY (mode 0600) and the public key at KEY.pub.
+    Keygen {
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Certify a primitive library: basins, switching bounds, signed certificate.
+    Certify(CertifyArgs),
+    /// Verify a certificate: signature and every exact claim, by the kernel.
+    Verify {
+        #[arg(long)]
+        cert: PathBuf,
+        /// The trusted public key (secure mode). Without it, the .pub file beside the
+        /// certificate is used, which only shows the file is self-consistent.
+        #[arg(long)]
+        pubkey: Option<PathBuf>,
+    },
     /// Certify a basin of attraction {V ≤ c} of a polynomial map around its fixed point, with
     /// an SoS certificate checked by the exact kernel.
     Roa(RoaArgs),
     /// List the built-in example maps.
     Examples,
+}
+
+#[derive(clap::Args)]
+struct CertifyArgs {
+    /// The primitive library (TOML). Default: models/demo-three-gaits.toml (the built-in
+    /// biped library is not available yet).
+    #[arg(long)]
+    library: Option<PathBuf>,
+    /// Where to write the signed certificate; its public key goes beside it (cert.pub).
+    #[arg(long)]
+    out: PathBuf,
+    /// Signing key (from `safeswitch keygen`); without it an ephemeral key is made.
+    #[arg(long)]
+    key: Option<PathBuf>,
 }
 
 #[derive(clap::Args)]
@@ -56,6 +86,9 @@ fn main() {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Roa(args) => roa(args),
+        Command::Keygen { out } => keygen(&out),
+        Command::Certify(args) => certify(args),
+        Command::Verify { cert, pubkey } => verify(&cert, pubkey.as_deref()),
         Command::Examples => {
             for (name, map, z, about) in safeswitch::examples::EXAMPLES {
                 println!("{name}\n    {about}\n    map: {map}\n    fixed point: {z}");
@@ -160,4 +193,161 @@ fn roa(args: RoaArgs) -> Result<()> {
         println!("wrote {}", out.display());
     }
     Ok(())
+}
+
+/// `cert.json` → `cert.pub`.
+fn pub_beside(cert: &std::path::Path) -> PathBuf {
+    cert.with_extension("pub")
+}
+
+fn keygen(out: &std::path::Path) -> Result<()> {
+    use safeswitch::cert::envelope::{generate_key, write_key_pair};
+    let key = generate_key();
+    let pub_path = write_key_pair(out, &key)?;
+    let id = kernel::envelope::key_id(&key.verifying_key().to_bytes());
+    println!(
+        "wrote secret key {} (mode 0600) and public key {}",
+        out.display(),
+        pub_path.display()
+    );
+    println!("key id {id}");
+    Ok(())
+}
+
+fn f(x: &BigRational) -> f64 {
+    to_f64(x)
+}
+
+fn certify(args: CertifyArgs) -> Result<()> {
+    use safeswitch::cert::envelope::{generate_key, read_signing_key, seal};
+    let library = match &args.library {
+        Some(l) => l.clone(),
+        None => {
+            let demo = PathBuf::from("models/demo-three-gaits.toml");
+            println!(
+                "note: no --library given; certifying the demo library {} (the built-in biped library is not available yet)",
+                demo.display()
+            );
+            demo
+        }
+    };
+    let lib = safeswitch::library::load(&library)?;
+    // Read the key before the (longer) computation, so a bad key fails fast.
+    let (key, ephemeral) = match &args.key {
+        Some(k) => (read_signing_key(k)?, false),
+        None => (generate_key(), true),
+    };
+    let c = safeswitch::certify::certify_library(&lib)?;
+    let body = safeswitch::cert::body::body(&lib, &c);
+    let envelope = seal(&body, &key).context("cannot canonicalise the certificate body")?;
+    let public = key.verifying_key().to_bytes();
+    // Check what is about to be written exactly as `verify` will.
+    kernel::verify::verify_envelope(&envelope, &public, &kernel::Limits::default())
+        .context("the kernel rejected the certificate just produced (a producer bug)")?;
+    let pub_path = pub_beside(&args.out);
+    safeswitch::io::write_atomic(&args.out, &envelope)
+        .with_context(|| format!("cannot write {}", args.out.display()))?;
+    safeswitch::io::write_atomic(
+        &pub_path,
+        kernel::envelope::format_public_key(&public).as_bytes(),
+    )
+    .with_context(|| format!("cannot write {}", pub_path.display()))?;
+
+    let k = &c.claims;
+    println!("library: {} (sha256 {})", lib.name, lib.sha256);
+    println!();
+    println!(
+        "{:<14} {:>24} {:>28} {:>10} {:>14} {:>12}",
+        "primitive", "z*", "eigenvalues of Dρ(z*)", "λp", "cp", "SDPs"
+    );
+    for (i, b) in c.basins.iter().enumerate() {
+        let z: Vec<String> = b
+            .certificate
+            .fixed_point
+            .iter()
+            .map(|x| format!("{:.4}", f(x)))
+            .collect();
+        let e: Vec<String> = c.floats.eigenvalues[i]
+            .iter()
+            .map(|(re, im)| {
+                if im.abs() < 1e-12 {
+                    format!("{re:.4}")
+                } else {
+                    format!("{re:.4}{im:+.4}i")
+                }
+            })
+            .collect();
+        println!(
+            "{:<14} {:>24} {:>28} {:>10} {:>14.6} {:>12}",
+            k.names[i],
+            format!("({})", z.join(", ")),
+            e.join(", "),
+            b.certificate.decay.to_string(),
+            f(b.level()),
+            b.sdp_solves
+        );
+    }
+    println!();
+    println!("λ  = {} ({:.6})   common decay", k.decay, f(&k.decay));
+    println!("κ  = {} ({:.6})", k.kappa, f(&k.kappa));
+    println!(
+        "ω  = {:.9}   (certified bound; exact ω(κ) = {:.9})",
+        f(&k.omega),
+        c.floats.omega_exact
+    );
+    println!("μ  = {:.9}   (= ω/κ)", f(&k.mu));
+    println!("r* = {:.9}   (M(r*) ⊂ ∩ int Bp)", f(&k.r_star));
+    println!("N̄0 = {}   (ln(r*/ω)/ln μ = {:.4})", k.n0, c.floats.n0_real);
+    println!("ε  = {} ({:.6})", k.epsilon, f(&k.epsilon));
+    println!(
+        "N̄a = {}/{} = {:.4}   (ln μ / ln(ε/λ) = {:.4}){}",
+        k.na_num,
+        k.na_den,
+        f64::from(k.na_num) / f64::from(k.na_den),
+        c.floats.na_real,
+        if k.na_num <= k.na_den {
+            "  → switching at every stride is safe"
+        } else {
+            ""
+        }
+    );
+    println!(
+        "δ  = {:.6e}   (disturbance margin, |d| ≤ δ in z)",
+        f(&k.delta)
+    );
+    println!();
+    println!("wrote {} and {}", args.out.display(), pub_path.display());
+    if ephemeral {
+        println!(
+            "signed with an ephemeral key, id {}",
+            kernel::envelope::key_id(&public)
+        );
+    } else {
+        println!("signed with key id {}", kernel::envelope::key_id(&public));
+    }
+    Ok(())
+}
+
+fn verify(cert: &std::path::Path, pubkey: Option<&std::path::Path>) -> Result<()> {
+    let (key_path, pinned) = match pubkey {
+        Some(p) => (p.to_path_buf(), true),
+        None => (pub_beside(cert), false),
+    };
+    if !pinned {
+        println!(
+            "note: no --pubkey given; using {} from beside the certificate. This shows the file is \
+             self-consistent, not who made it — pass --pubkey with a key you trust.",
+            key_path.display()
+        );
+    }
+    let key = safeswitch::cert::envelope::read_public_key(&key_path)?;
+    let bytes = std::fs::read(cert).with_context(|| format!("cannot read {}", cert.display()))?;
+    match kernel::verify::verify_envelope(&bytes, &key, &kernel::Limits::default()) {
+        Ok(v) => {
+            println!("VERIFIED (key id {})", kernel::envelope::key_id(&key));
+            println!("{}", v.claims.statement());
+            Ok(())
+        }
+        Err(e) => bail!("REJECTED: {e}"),
+    }
 }
