@@ -121,3 +121,187 @@ fn indefinite_lyapunov_matrix_is_named() {
 fn unknown_example_is_named() {
     fails_with(&["roa", "--example", "no-such-map"], "no-such-map");
 }
+
+#[test]
+fn certify_then_verify_the_demo_library() {
+    let dir = scratch("certify");
+    let cert = dir.join("cert.json");
+    let o = bin()
+        .args([
+            "certify",
+            "--library",
+            "models/demo-three-gaits.toml",
+            "--out",
+        ])
+        .arg(&cert)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    for needle in [
+        "G1-straight",
+        "κ  =",
+        "N̄0 =",
+        "N̄a =",
+        "δ  =",
+        "ephemeral key",
+    ] {
+        assert!(
+            stdout.contains(needle),
+            "summary lacks {needle:?}:\n{stdout}"
+        );
+    }
+    let public = dir.join("cert.pub");
+    let o = bin()
+        .args(["verify", "--cert"])
+        .arg(&cert)
+        .arg("--pubkey")
+        .arg(&public)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{stdout}");
+    assert!(
+        stdout.contains("VERIFIED") && stdout.contains("average dwell time"),
+        "{stdout}"
+    );
+    assert!(!stdout.contains("no --pubkey"), "{stdout}");
+    // Without --pubkey: works, and says plainly that the key was not pinned.
+    let o = bin()
+        .args(["verify", "--cert"])
+        .arg(&cert)
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    assert!(String::from_utf8_lossy(&o.stdout).contains("no --pubkey given"));
+    // A tampered file is rejected with a non-zero exit.
+    let mut bytes = std::fs::read(&cert).unwrap();
+    let k = bytes.len() / 2;
+    bytes[k] ^= 0x01;
+    let bad = dir.join("bad.json");
+    std::fs::write(&bad, &bytes).unwrap();
+    let o = bin()
+        .args(["verify", "--cert"])
+        .arg(&bad)
+        .arg("--pubkey")
+        .arg(&public)
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("REJECTED"));
+}
+
+#[test]
+fn keygen_and_signing_with_a_given_key() {
+    let dir = scratch("keygen");
+    let key = dir.join("KEY");
+    let o = bin().args(["keygen", "--out"]).arg(&key).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    use std::os::unix::fs::PermissionsExt;
+    let mode = std::fs::metadata(&key).unwrap().permissions().mode() & 0o777;
+    assert_eq!(mode, 0o600, "secret key mode {mode:o}");
+    // keygen refuses to overwrite.
+    let o = bin().args(["keygen", "--out"]).arg(&key).output().unwrap();
+    assert!(!o.status.success());
+    let cert = dir.join("c.json");
+    let o = bin()
+        .args([
+            "certify",
+            "--library",
+            "models/demo-three-gaits.toml",
+            "--key",
+        ])
+        .arg(&key)
+        .arg("--out")
+        .arg(&cert)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = bin()
+        .args(["verify", "--cert"])
+        .arg(&cert)
+        .arg("--pubkey")
+        .arg(dir.join("KEY.pub"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // The same key twice: byte-identical certificates.
+    let cert2 = dir.join("c2.json");
+    let o = bin()
+        .args([
+            "certify",
+            "--library",
+            "models/demo-three-gaits.toml",
+            "--key",
+        ])
+        .arg(&key)
+        .arg("--out")
+        .arg(&cert2)
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    assert_eq!(
+        std::fs::read(&cert).unwrap(),
+        std::fs::read(&cert2).unwrap()
+    );
+}
+
+fn certify_fails_with(library_text: &str, needle: &str) {
+    static COUNT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let k = COUNT.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+    let dir = scratch(&format!("badlib-{k}"));
+    let lib = dir.join("lib.toml");
+    std::fs::write(&lib, library_text).unwrap();
+    let cert = dir.join("cert.json");
+    let o = bin()
+        .args(["certify", "--library"])
+        .arg(&lib)
+        .arg("--out")
+        .arg(&cert)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "certified a bad library");
+    assert!(
+        stderr.contains(needle),
+        "message lacks {needle:?}: {stderr}"
+    );
+    assert!(
+        !cert.exists() && !dir.join("cert.pub").exists(),
+        "files written despite the error"
+    );
+}
+
+#[test]
+fn bad_libraries_are_refused_by_name() {
+    let prim = |name: &str, map: &str| {
+        format!("[[primitive]]\nname = \"{name}\"\nfixed_point = [\"0\"]\nmap = [\"{map}\"]\n")
+    };
+    certify_fails_with(&prim("G", "NaN*x0"), "NaN");
+    certify_fails_with(&prim("Wobbly", "1.1*x0 + x0^2"), "primitive Wobbly");
+    certify_fails_with(
+        "[[primitive]]\nname = \"G\"\nfixed_point = [0.5]\nmap = [\"x0\"]\n",
+        "invalid type",
+    );
+    certify_fails_with("[settings]\nkappa = \"5\"\n", "no [[primitive]]");
+    certify_fails_with(
+        &format!(
+            "[settings]\nkappa = \"1000\"\n{}",
+            prim("G", "1/2*x0 + x0^2")
+        ),
+        "κ = 1000",
+    );
+    // Two primitives whose fixed points are too far apart for their basins.
+    certify_fails_with(
+        &format!(
+            "{}{}",
+            prim("A", "1/2*x0 + x0^2"),
+            "[[primitive]]\nname = \"B\"\nfixed_point = [\"3\"]\ncoordinates = \"deviation\"\nmap = [\"1/2*x0 + x0^2\"]\n"
+        ),
+        "inside every basin",
+    );
+}
