@@ -10,4 +10,5 @@ pub mod io;
 pub mod library;
 pub mod poly;
 pub mod rational;
+pub mod sim;
 pub mod sos;

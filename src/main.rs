@@ -42,6 +42,9 @@ enum Command {
     /// Certify a basin of attraction {V ≤ c} of a polynomial map around its fixed point, with
     /// an SoS certificate checked by the exact kernel.
     Roa(RoaArgs),
+    /// Validate a certificate by simulation: random admissible switching, disturbances, on the
+    /// true maps of the primitives.
+    Simulate(SimulateArgs),
     /// List the built-in example maps.
     Examples,
 }
@@ -58,6 +61,36 @@ struct CertifyArgs {
     /// Signing key (from `safeswitch keygen`); without it an ephemeral key is made.
     #[arg(long)]
     key: Option<PathBuf>,
+}
+
+#[derive(clap::Args)]
+struct SimulateArgs {
+    #[arg(long)]
+    cert: PathBuf,
+    /// Trusted public key; default: the .pub beside the certificate (as `verify`).
+    #[arg(long)]
+    pubkey: Option<PathBuf>,
+    #[arg(long, default_value_t = 10_000)]
+    runs: usize,
+    #[arg(long, default_value_t = 200)]
+    strides: usize,
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// F: disturbances |d| ≤ F·δ (F ≤ 1 is inside the certificate).
+    #[arg(long, default_value_t = 1.0)]
+    disturbance: f64,
+    /// Only this kind of disturbance: random, constant or adversarial (default: all, in turn).
+    #[arg(long)]
+    disturbance_kind: Option<String>,
+    /// Switch at every stride regardless of the dwell-time bound (a negative control).
+    #[arg(long)]
+    ignore_dwell: bool,
+    /// Write the report as JSON (atomically).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Write a figure like the paper's Fig. 4 (2-D states).
+    #[arg(long)]
+    svg: Option<PathBuf>,
 }
 
 #[derive(clap::Args)]
@@ -86,6 +119,7 @@ fn main() {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Roa(args) => roa(args),
+        Command::Simulate(args) => simulate(args),
         Command::Keygen { out } => keygen(&out),
         Command::Certify(args) => certify(args),
         Command::Verify { cert, pubkey } => verify(&cert, pubkey.as_deref()),
@@ -329,6 +363,16 @@ fn certify(args: CertifyArgs) -> Result<()> {
 }
 
 fn verify(cert: &std::path::Path, pubkey: Option<&std::path::Path>) -> Result<()> {
+    let v = verify_file(cert, pubkey)?;
+    println!("{}", v.claims.statement());
+    Ok(())
+}
+
+/// The shared first step of `verify` and `simulate`: key rules, envelope, every obligation.
+fn verify_file(
+    cert: &std::path::Path,
+    pubkey: Option<&std::path::Path>,
+) -> Result<kernel::verify::Verified> {
     let (key_path, pinned) = match pubkey {
         Some(p) => (p.to_path_buf(), true),
         None => (pub_beside(cert), false),
@@ -345,9 +389,179 @@ fn verify(cert: &std::path::Path, pubkey: Option<&std::path::Path>) -> Result<()
     match kernel::verify::verify_envelope(&bytes, &key, &kernel::Limits::default()) {
         Ok(v) => {
             println!("VERIFIED (key id {})", kernel::envelope::key_id(&key));
-            println!("{}", v.claims.statement());
-            Ok(())
+            Ok(v)
         }
         Err(e) => bail!("REJECTED: {e}"),
     }
+}
+
+fn simulate(args: SimulateArgs) -> Result<()> {
+    use safeswitch::sim::{self, BatchSettings, Disturbance, Switching};
+    if !(args.disturbance >= 0.0 && args.disturbance.is_finite()) {
+        bail!(
+            "--disturbance must be a finite number ≥ 0, not {}",
+            args.disturbance
+        );
+    }
+    if args.runs == 0 || args.strides == 0 {
+        bail!("--runs and --strides must be positive");
+    }
+    let kind = match args.disturbance_kind.as_deref() {
+        None | Some("all") => None,
+        Some("random") => Some(Disturbance::Random),
+        Some("constant") => Some(Disturbance::Constant),
+        Some("adversarial") => Some(Disturbance::Adversarial),
+        Some(other) => {
+            bail!("--disturbance-kind {other:?}: expected random, constant, adversarial or all")
+        }
+    };
+    let v = verify_file(&args.cert, args.pubkey.as_deref())?;
+    let sys = sim::System::new(&v.certificate, &v.claims);
+    let settings = BatchSettings {
+        runs: args.runs,
+        strides: args.strides,
+        seed: args.seed,
+        disturbance_factor: args.disturbance,
+        ignore_dwell: args.ignore_dwell,
+        disturbance: kind,
+    };
+    let inside = !args.ignore_dwell && args.disturbance <= 1.0;
+    println!(
+        "simulating {} runs × {} strides, seed {}, disturbances |d| ≤ {}·δ = {:.3e}{} — {} the certificate",
+        args.runs,
+        args.strides,
+        args.seed,
+        args.disturbance,
+        args.disturbance * sys.delta,
+        if args.ignore_dwell {
+            ", switching at every stride (dwell time ignored)"
+        } else {
+            ""
+        },
+        if inside { "inside" } else { "OUTSIDE" }
+    );
+    use std::io::IsTerminal;
+    let tty = std::io::stderr().is_terminal() && args.runs >= 1000;
+    let total = args.runs;
+    let bar = move |done: usize| {
+        if tty && (done.is_multiple_of((total / 50).max(1)) || done == total) {
+            let filled = done * 40 / total;
+            eprint!(
+                "\r[{}{}] {done}/{total}",
+                "#".repeat(filled),
+                " ".repeat(40 - filled)
+            );
+            if done == total {
+                eprintln!();
+            }
+        }
+    };
+    let t = std::time::Instant::now();
+    let report = sim::batch(&sys, &settings, Some(&bar));
+    let elapsed = t.elapsed().as_secs_f64();
+    println!(
+        "escapes from ∩ int Bp: {} of {} runs{}",
+        report.escapes,
+        report.runs,
+        report
+            .first_escape
+            .map(|(i, k)| format!(" (first: run {i}, stride {k})"))
+            .unwrap_or_default()
+    );
+    println!(
+        "largest max_p Vp(z)/cp: {:.6} (must stay < 1)",
+        report.max_basin_ratio
+    );
+    println!(
+        "largest Vσ(k)(z_k): {:.6e}; certified bound μ^N̄0·(ω + (ε/λ)α(δ)/(1−ε)) = {:.6e}",
+        report.max_w, sys.bound
+    );
+    println!(
+        "switches: {} in all, at most {} in one run ({} greedy runs switching whenever the bucket allows); runs breaking ADT: {}",
+        report.total_switches,
+        report.max_switches_in_a_run,
+        report.greedy_runs,
+        report.inadmissible_runs
+    );
+    println!("{elapsed:.2} s");
+    if let Some(path) = &args.svg {
+        let mut traces = Vec::new();
+        for i in 0..6.min(args.runs) {
+            let mut rng = sim::rng::Rng::stream(args.seed, i as u64);
+            let switching = if args.ignore_dwell {
+                Switching::IgnoreDwell
+            } else {
+                Switching::Greedy
+            };
+            let z0 = sys.initial_state(&mut rng, 0.5);
+            let mut trace = Vec::new();
+            let d = kind.unwrap_or(if args.disturbance > 0.0 {
+                Disturbance::Adversarial
+            } else {
+                Disturbance::None
+            });
+            let signal = sim::generate_signal(
+                &mut rng,
+                sys.prims.len(),
+                args.strides.min(60),
+                sys.bucket(),
+                switching,
+            );
+            sim::run(
+                &sys,
+                &z0,
+                &signal,
+                d,
+                args.disturbance * sys.delta,
+                &mut rng,
+                Some(&mut trace),
+            );
+            traces.push(trace);
+        }
+        let title = format!(
+            "{} — {} runs shown, F = {}",
+            args.cert.display(),
+            traces.len(),
+            args.disturbance
+        );
+        match sim::svg::figure(&sys, &traces, &title) {
+            Some(svg) => {
+                safeswitch::io::write_atomic(path, svg.as_bytes())
+                    .with_context(|| format!("cannot write {}", path.display()))?;
+                println!("wrote {}", path.display());
+            }
+            None => println!("no figure: the state is not two-dimensional"),
+        }
+    }
+    if let Some(path) = &args.out {
+        let doc = json!({
+            "kind": "safeswitch simulation report (empirical evidence, not a certificate)",
+            "certificate": args.cert.display().to_string(),
+            "runs": report.runs, "strides": report.strides, "seed": args.seed,
+            "disturbance_factor": args.disturbance, "delta": sys.delta,
+            "ignore_dwell": args.ignore_dwell,
+            "inside_certificate": inside,
+            "escapes": report.escapes,
+            "first_escape": report.first_escape.map(|(i, k)| json!({"run": i, "stride": k})),
+            "max_basin_ratio": report.max_basin_ratio,
+            "max_w": report.max_w, "certified_bound": sys.bound,
+            "total_switches": report.total_switches,
+            "max_switches_in_a_run": report.max_switches_in_a_run,
+            "greedy_runs": report.greedy_runs,
+            "inadmissible_runs": report.inadmissible_runs,
+            "seconds": elapsed,
+        });
+        let mut bytes = serde_json::to_vec_pretty(&doc)?;
+        bytes.push(b'\n');
+        safeswitch::io::write_atomic(path, &bytes)
+            .with_context(|| format!("cannot write {}", path.display()))?;
+        println!("wrote {}", path.display());
+    }
+    if inside && report.escapes > 0 {
+        bail!(
+            "{} runs escaped although they were inside the certificate: the certificate is wrong",
+            report.escapes
+        );
+    }
+    Ok(())
 }

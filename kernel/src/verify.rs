@@ -5,7 +5,7 @@ use crate::body::{BodyError, BodyInfo, read_body};
 use crate::envelope::{EnvelopeError, open_envelope};
 use crate::limits::Limits;
 use crate::sos::KernelError;
-use crate::switching::{VerifiedClaims, check_switching};
+use crate::switching::{SwitchingCertificate, VerifiedClaims, check_switching};
 use std::fmt;
 
 #[derive(Clone, Debug, PartialEq)]
@@ -34,6 +34,8 @@ impl std::error::Error for VerifyError {}
 #[derive(Clone, Debug, PartialEq)]
 pub struct Verified {
     pub claims: VerifiedClaims,
+    /// The checked certificate itself (maps, Lyapunov functions, levels), e.g. for simulation.
+    pub certificate: SwitchingCertificate,
     pub info: BodyInfo,
 }
 
@@ -46,7 +48,11 @@ pub fn verify_envelope(
     let body = open_envelope(bytes, trusted_key).map_err(VerifyError::Envelope)?;
     let (cert, info) = read_body(&body, limits).map_err(VerifyError::Body)?;
     let claims = check_switching(&cert, limits).map_err(VerifyError::Obligation)?;
-    Ok(Verified { claims, info })
+    Ok(Verified {
+        claims,
+        certificate: cert,
+        info,
+    })
 }
 
 impl VerifiedClaims {
