@@ -305,3 +305,93 @@ fn bad_libraries_are_refused_by_name() {
         "inside every basin",
     );
 }
+
+#[test]
+fn simulate_the_reference_certificate() {
+    let dir = scratch("simulate");
+    let (report, svg) = (dir.join("report.json"), dir.join("fig.svg"));
+    let o = bin()
+        .args([
+            "simulate",
+            "--cert",
+            "certificates/demo-three-gaits.json",
+            "--runs",
+            "500",
+            "--out",
+        ])
+        .arg(&report)
+        .arg("--svg")
+        .arg(&svg)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(
+        stdout.contains("VERIFIED") && stdout.contains("escapes from ∩ int Bp: 0 of 500"),
+        "{stdout}"
+    );
+    let doc: serde_json::Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
+    assert_eq!(doc["escapes"], 0);
+    assert!(doc["max_basin_ratio"].as_f64().unwrap() < 1.0);
+    let fig = std::fs::read_to_string(&svg).unwrap();
+    assert!(
+        fig.starts_with("<svg")
+            && fig.contains("stroke-dasharray")
+            && fig.matches("<circle").count() > 50
+    );
+}
+
+#[test]
+fn simulate_negative_control_and_refusals() {
+    let o = bin()
+        .args([
+            "simulate",
+            "--cert",
+            "certificates/negative-fast-switching.json",
+            "--runs",
+            "100",
+            "--ignore-dwell",
+        ])
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{stdout}");
+    assert!(
+        stdout.contains("OUTSIDE") && !stdout.contains("escapes from ∩ int Bp: 0 of"),
+        "{stdout}"
+    );
+    // A certificate that fails verification is refused, and nothing is written.
+    let dir = scratch("simulate-bad");
+    let mut bytes = std::fs::read("certificates/demo-three-gaits.json").unwrap();
+    let k = bytes.len() / 2;
+    bytes[k] ^= 0x04;
+    let bad = dir.join("bad.json");
+    std::fs::write(&bad, &bytes).unwrap();
+    let report = dir.join("r.json");
+    let o = bin()
+        .args(["simulate", "--cert"])
+        .arg(&bad)
+        .args(["--pubkey", "certificates/demo-three-gaits.pub", "--out"])
+        .arg(&report)
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("REJECTED"));
+    assert!(!report.exists());
+    let o = bin()
+        .args([
+            "simulate",
+            "--cert",
+            "certificates/demo-three-gaits.json",
+            "--disturbance",
+            "NaN",
+        ])
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--disturbance"));
+}
