@@ -20,16 +20,24 @@ pub struct Limits {
     pub max_nvars: usize,
     /// Terms of any polynomial.
     pub max_terms: usize,
+    /// Total bits (numerators and denominators) of one matrix: bounds the cost of exact
+    /// elimination, whose intermediate entries are minors.
+    pub max_matrix_bits: u64,
+    /// Monomials of degree ≤ 2·deg(ρ) in n variables, `C(n + 2d, n)`: bounds the size of the
+    /// polynomials the basin check expands (V∘ρ̃), whatever the certificate's sparsity.
+    pub max_expanded_terms: u64,
 }
 
 impl Default for Limits {
     fn default() -> Self {
         Limits {
-            max_bits: 65_536,
-            max_matrix: 256,
+            max_bits: 4_096,
+            max_matrix: 128,
             max_degree: 16,
             max_nvars: 12,
             max_terms: 20_000,
+            max_matrix_bits: 1 << 18,
+            max_expanded_terms: 100_000,
         }
     }
 }
@@ -44,6 +52,19 @@ impl Limits {
             });
         }
         Ok(())
+    }
+
+    /// `C(n + k, n)`, saturating.
+    pub fn monomial_count(n: usize, k: u32) -> u64 {
+        let mut c: u64 = 1;
+        for i in 1..=u64::from(k) {
+            // c = C(n + i, i) from C(n + i − 1, i − 1); exact at every step.
+            c = match c.checked_mul(n as u64 + i) {
+                Some(x) => x / i,
+                None => return u64::MAX,
+            };
+        }
+        c
     }
 
     pub fn check_matrix(&self, context: &str, m: &[Vec<BigRational>]) -> Result<(), KernelError> {
@@ -63,6 +84,20 @@ impl Limits {
             for x in row {
                 self.check_rational(context, x)?;
             }
+        }
+        let total: u64 = m
+            .iter()
+            .flatten()
+            .map(|x| x.numer().bits() + x.denom().bits())
+            .sum();
+        if total > self.max_matrix_bits {
+            return Err(KernelError::Limit {
+                context: context.to_string(),
+                what: format!(
+                    "a matrix of {total} bits in all (limit {})",
+                    self.max_matrix_bits
+                ),
+            });
         }
         Ok(())
     }

@@ -314,6 +314,17 @@ pub fn check_basin(cert: &BasinCertificate, limits: &Limits) -> Result<(), Kerne
     for (i, x) in cert.fixed_point.iter().enumerate() {
         limits.check_rational(&format!("fixed point component {i}"), x)?;
     }
+    let d = cert.map.iter().map(Poly::degree).max().unwrap_or(0);
+    let expanded = Limits::monomial_count(n, 2 * d);
+    if expanded > limits.max_expanded_terms {
+        return Err(KernelError::Limit {
+            context: "map".into(),
+            what: format!(
+                "degree {d} in {n} variables expands to {expanded} monomials (limit {})",
+                limits.max_expanded_terms
+            ),
+        });
+    }
     limits.check_rational("decay λ", &cert.decay)?;
     limits.check_rational("level c", &cert.level)?;
     limits.check_matrix("P", &cert.lyapunov)?;
@@ -348,4 +359,50 @@ pub fn check_basin(cert: &BasinCertificate, limits: &Limits) -> Result<(), Kerne
     let lhs = v.scale(&cert.decay).sub(&v_rho).sub(&s.mul(&c_minus_v));
     let rhs = check_gram("Q", &cert.remainder, n, limits)?;
     check_equal("basin identity λV − V∘ρ̃ − s(c − V) = mᵀQm", &lhs, &rhs)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use num_traits::Zero;
+
+    fn q(n: i64) -> BigRational {
+        BigRational::from_integer(n.into())
+    }
+
+    /// A dense high-degree map in many variables would expand to astronomically many terms; the
+    /// kernel refuses it before expanding anything.
+    #[test]
+    fn expansion_size_is_bounded_before_any_work() {
+        let n = 12;
+        let mut e = vec![0; n];
+        e[0] = 16;
+        let comp = Poly::from_terms(n, [(e, q(1))]);
+        let cert = BasinCertificate {
+            map: vec![comp; n],
+            fixed_point: vec![BigRational::zero(); n],
+            lyapunov: (0..n)
+                .map(|i| (0..n).map(|j| q(i64::from(i == j))).collect())
+                .collect(),
+            decay: BigRational::new(1.into(), 2.into()),
+            level: q(1),
+            multiplier: Gram {
+                basis: vec![],
+                matrix: vec![],
+            },
+            remainder: Gram {
+                basis: vec![],
+                matrix: vec![],
+            },
+        };
+        match check_basin(&cert, &Limits::default()) {
+            Err(KernelError::Limit { context, what }) => {
+                assert_eq!(context, "map");
+                assert!(what.contains("monomials"), "{what}");
+            }
+            other => panic!("expected a limit error, got {other:?}"),
+        }
+        assert_eq!(Limits::monomial_count(2, 4), 15);
+        assert_eq!(Limits::monomial_count(12, 32), 21_090_682_613);
+    }
 }
