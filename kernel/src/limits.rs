@@ -7,7 +7,8 @@ use num_rational::BigRational;
 
 /// Limits on the objects a certificate may contain. The defaults are generous for the
 /// problems safeswitch produces (states of dimension ≤ 12, Gram matrices of a few hundred rows)
-/// and small enough that every check finishes in seconds.
+/// and small enough that the cost of every check is bounded before it starts (see also
+/// `psd::MAX_LCM_BITS` and `psd::MAX_ELIMINATION_BITS`).
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Limits {
     /// Bits of a numerator or denominator.
@@ -26,6 +27,8 @@ pub struct Limits {
     /// Monomials of degree ≤ 2·deg(ρ) in n variables, `C(n + 2d, n)`: bounds the size of the
     /// polynomials the basin check expands (V∘ρ̃), whatever the certificate's sparsity.
     pub max_expanded_terms: u64,
+    /// Estimated coefficient products of the basin check, `n² · C(n + d, n)²`.
+    pub max_expansion_work: u64,
 }
 
 impl Default for Limits {
@@ -38,6 +41,7 @@ impl Default for Limits {
             max_terms: 20_000,
             max_matrix_bits: 1 << 18,
             max_expanded_terms: 100_000,
+            max_expansion_work: 1_000_000,
         }
     }
 }

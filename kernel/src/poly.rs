@@ -164,7 +164,9 @@ impl Poly {
                     t = t.mul(&powers[i][k as usize]);
                 }
             }
-            r = r.add(&t);
+            for (e, c) in t.terms {
+                r.add_term(e, c);
+            }
         }
         r
     }
@@ -190,7 +192,9 @@ impl Poly {
         for (i, row) in m.iter().enumerate() {
             for (j, mij) in row.iter().enumerate() {
                 if !mij.is_zero() {
-                    r = r.add(&v[i].mul(&v[j]).scale(mij));
+                    for (e, c) in v[i].mul(&v[j]).terms {
+                        r.add_term(e, c * mij);
+                    }
                 }
             }
         }

@@ -40,7 +40,22 @@ pub enum PsdError {
     ZeroPivotNonzeroColumn { pivot: usize, row: usize },
     /// A definite matrix was required and the pivot at `pivot` is zero.
     ZeroPivot { pivot: usize },
+    /// The integer-scaled matrix is too large for exact elimination within bounded time
+    /// (`bits` is the common denominator's size, or the matrix order times the largest scaled
+    /// entry's size).
+    TooLarge {
+        what: &'static str,
+        bits: u64,
+        limit: u64,
+    },
 }
+
+/// Largest common denominator (in bits) accepted for elimination. Genuine certificates have
+/// dyadic denominators (≤ 2⁴⁸) times small integers.
+pub const MAX_LCM_BITS: u64 = 4_096;
+/// Largest `n · max_bits(scaled entry)`: Bareiss entries are minors, bounded by about this many
+/// bits, which bounds the cost of each of the ~n³/3 steps.
+pub const MAX_ELIMINATION_BITS: u64 = 16_384;
 
 impl fmt::Display for PsdError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
@@ -62,6 +77,12 @@ impl fmt::Display for PsdError {
             ),
             PsdError::ZeroPivot { pivot } => {
                 write!(f, "zero pivot at index {pivot} (definiteness required)")
+            }
+            PsdError::TooLarge { what, bits, limit } => {
+                write!(
+                    f,
+                    "too large for exact elimination: {what} has {bits} bits (limit {limit})"
+                )
             }
         }
     }
@@ -102,24 +123,50 @@ pub fn check_pd(m: &[Vec<BigRational>]) -> Result<(), PsdError> {
     bareiss(m, true)
 }
 
-/// Integer matrix `L·m` with `L` the lcm of all denominators (only the upper triangle is used
-/// afterwards; symmetry has been checked).
-fn integer_scaled(m: &[Vec<BigRational>]) -> Vec<Vec<BigInt>> {
+/// Integer matrix `L·m` with `L` the lcm of all denominators (symmetry has been checked).
+/// Refuses matrices whose scaling or elimination would be unboundedly expensive.
+fn integer_scaled(m: &[Vec<BigRational>]) -> Result<Vec<Vec<BigInt>>, PsdError> {
     let mut lcm = BigInt::one();
     for row in m {
         for x in row {
-            lcm = lcm.lcm(x.denom());
+            // BigRational keeps denominators positive; the absolute value guards raw values.
+            lcm = lcm.lcm(&x.denom().abs());
+            if lcm.bits() > MAX_LCM_BITS {
+                return Err(PsdError::TooLarge {
+                    what: "the common denominator",
+                    bits: lcm.bits(),
+                    limit: MAX_LCM_BITS,
+                });
+            }
         }
     }
-    m.iter()
-        .map(|row| row.iter().map(|x| x.numer() * (&lcm / x.denom())).collect())
-        .collect()
+    let scaled: Vec<Vec<BigInt>> = m
+        .iter()
+        .map(|row| {
+            row.iter()
+                .map(|x| {
+                    let q = x.numer() * (&lcm / x.denom().abs());
+                    if x.denom().is_negative() { -q } else { q }
+                })
+                .collect()
+        })
+        .collect();
+    let widest = scaled.iter().flatten().map(BigInt::bits).max().unwrap_or(0);
+    let work = widest.saturating_mul(m.len() as u64);
+    if work > MAX_ELIMINATION_BITS {
+        return Err(PsdError::TooLarge {
+            what: "order × widest scaled entry",
+            bits: work,
+            limit: MAX_ELIMINATION_BITS,
+        });
+    }
+    Ok(scaled)
 }
 
 fn bareiss(m: &[Vec<BigRational>], strict: bool) -> Result<(), PsdError> {
     check_symmetric(m)?;
     let n = m.len();
-    let mut a = integer_scaled(m);
+    let mut a = integer_scaled(m)?;
     let mut active = vec![true; n];
     let mut prev = BigInt::one();
     for k in 0..n {
@@ -208,6 +255,45 @@ mod tests {
             check_psd(&ragged),
             Err(PsdError::NotSquare { .. })
         ));
+    }
+
+    /// Distinct prime denominators make the common denominator huge; the check refuses before
+    /// eliminating (this used to take minutes for 48×48).
+    #[test]
+    #[allow(clippy::needless_range_loop)] // symmetric fill by (i, j)
+    fn huge_common_denominator_is_refused_quickly() {
+        let n = 40;
+        let mut sieve = vec![true; 200_000];
+        let primes: Vec<i64> = (2..sieve.len())
+            .filter(|&i| {
+                if !sieve[i] {
+                    return false;
+                }
+                let mut j = i * i;
+                while j < sieve.len() {
+                    sieve[j] = false;
+                    j += i;
+                }
+                true
+            })
+            .map(|p| p as i64)
+            .skip(10_000)
+            .collect();
+        let mut m = vec![vec![q(0, 1); n]; n];
+        let mut k = 0;
+        for i in 0..n {
+            for j in i..n {
+                let x = if i == j {
+                    q(n as i64, 1)
+                } else {
+                    q(1, primes[k])
+                };
+                k += 1;
+                m[i][j] = x.clone();
+                m[j][i] = x;
+            }
+        }
+        assert!(matches!(check_psd(&m), Err(PsdError::TooLarge { .. })));
     }
 
     #[test]

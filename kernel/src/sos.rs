@@ -316,6 +316,35 @@ pub fn check_basin(cert: &BasinCertificate, limits: &Limits) -> Result<(), Kerne
     }
     let d = cert.map.iter().map(Poly::degree).max().unwrap_or(0);
     let expanded = Limits::monomial_count(n, 2 * d);
+    // The products behind V∘ρ̃: about n² · C(n + d, n)² coefficient multiplications.
+    let work = Limits::monomial_count(n, d)
+        .saturating_mul(Limits::monomial_count(n, d))
+        .saturating_mul((n * n) as u64);
+    if work > limits.max_expansion_work {
+        return Err(KernelError::Limit {
+            context: "map".into(),
+            what: format!(
+                "degree {d} in {n} variables needs about {work} products to expand V∘ρ̃ (limit {})",
+                limits.max_expansion_work
+            ),
+        });
+    }
+    // Shifting by z* multiplies coefficient sizes by up to d · Σ bits(z*).
+    let shift_bits: u64 = cert
+        .fixed_point
+        .iter()
+        .map(|x| x.numer().bits() + x.denom().bits())
+        .sum::<u64>()
+        .saturating_mul(u64::from(d));
+    if shift_bits > limits.max_bits {
+        return Err(KernelError::Limit {
+            context: "fixed point".into(),
+            what: format!(
+                "degree {d} times {shift_bits} / {d} bits of z* exceeds {} bits",
+                limits.max_bits
+            ),
+        });
+    }
     if expanded > limits.max_expanded_terms {
         return Err(KernelError::Limit {
             context: "map".into(),
@@ -398,7 +427,10 @@ mod tests {
         match check_basin(&cert, &Limits::default()) {
             Err(KernelError::Limit { context, what }) => {
                 assert_eq!(context, "map");
-                assert!(what.contains("monomials"), "{what}");
+                assert!(
+                    what.contains("products") || what.contains("monomials"),
+                    "{what}"
+                );
             }
             other => panic!("expected a limit error, got {other:?}"),
         }

@@ -55,7 +55,7 @@ pub struct SwitchingCertificate {
     pub mu: Q,
     /// r*: the level at which M(r*) ⊂ ∩_p int B_p is certified.
     pub r_star: Q,
-    /// For every ordered pair (q, p): `t < c_p` bounds `V_p` on `M_q(r*)`.
+    /// For every ordered pair (p, q): `t < c_q` bounds `V_q` on `M_p(r*)`.
     pub nesting_pairs: Vec<PairBound>,
     /// N̄0, the chatter bound.
     pub n0: u32,

@@ -60,14 +60,15 @@ impl VerifiedClaims {
     pub fn statement(&self) -> String {
         let names = self.names.join(", ");
         let mut s = format!(
-            "For the primitives {names}, with V_p(z) = (z − z*_p)ᵀP_p(z − z*_p) and basins B_p = {{V_p ≤ c_p}}:\n\
+            "For the primitives {names} — the model maps ρ_p in the certificate — with V_p(z) = (z − z*_p)ᵀP_p(z − z*_p)\n\
+             and basins B_p = {{V_p ≤ c_p}}:\n\
              every switching signal with chatter bound N0 ≤ {} and average dwell time Na ≥ {}/{} strides,\n\
              started anywhere in ∩_p {{V_p ≤ ω}} with ω = {}, keeps the state inside ∩_p int B_p forever",
             self.n0, self.na_num, self.na_den, self.omega
         );
         if self.delta > num_rational::BigRational::from_integer(0.into()) {
             s.push_str(&format!(
-                ",\neven under disturbances z⁺ = ρ_σ(z) + d with |d| ≤ δ = {}",
+                ",\neven under disturbances z⁺ = ρ_σ(z) + d with Euclidean norm |d| ≤ δ = {}",
                 self.delta
             ));
         }
