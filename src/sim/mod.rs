@@ -307,6 +307,7 @@ pub fn run(
     let mut grad = vec![0.0; n];
     let mut trial = vec![0.0; n];
     let mut best = vec![0.0; n];
+    let mut dir = vec![0.0; n];
     let mut res = RunResult {
         max_basin_ratio: sys.basin_ratio(&z),
         max_w: sys.prims[signal[0]].v(&z),
@@ -324,10 +325,10 @@ pub fn run(
         match disturbance {
             Disturbance::None => {}
             Disturbance::Random => {
-                let u = rng.unit_vector(n);
+                rng.fill_unit_vector(&mut dir);
                 let r = amplitude * rng.uniform().powf(1.0 / n as f64);
                 for i in 0..n {
-                    next[i] += r * u[i];
+                    next[i] += r * dir[i];
                 }
             }
             Disturbance::Constant => {
@@ -341,11 +342,13 @@ pub fn run(
                 let g = grad.iter().map(|x| x * x).sum::<f64>().sqrt();
                 let mut best_v = f64::MIN;
                 for c in 0..9 {
-                    let dir: Vec<f64> = if c == 0 && g > 0.0 {
-                        grad.iter().map(|x| x / g).collect()
+                    if c == 0 && g > 0.0 {
+                        for (d, x) in dir.iter_mut().zip(&grad) {
+                            *d = x / g;
+                        }
                     } else {
-                        rng.unit_vector(n)
-                    };
+                        rng.fill_unit_vector(&mut dir);
+                    }
                     for i in 0..n {
                         trial[i] = next[i] + amplitude * dir[i];
                     }

@@ -64,11 +64,23 @@ impl Rng {
 
     /// Uniform on the unit sphere in ℝⁿ.
     pub fn unit_vector(&mut self, n: usize) -> Vec<f64> {
+        let mut v = vec![0.0; n];
+        self.fill_unit_vector(&mut v);
+        v
+    }
+
+    /// Uniform on the unit sphere, written into `out` (no allocation).
+    pub fn fill_unit_vector(&mut self, out: &mut [f64]) {
         loop {
-            let v: Vec<f64> = (0..n).map(|_| self.normal()).collect();
-            let norm = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+            for x in out.iter_mut() {
+                *x = self.normal();
+            }
+            let norm = out.iter().map(|x| x * x).sum::<f64>().sqrt();
             if norm > 1e-12 {
-                return v.into_iter().map(|x| x / norm).collect();
+                for x in out.iter_mut() {
+                    *x /= norm;
+                }
+                return;
             }
         }
     }
