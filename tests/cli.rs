@@ -126,16 +126,7 @@ fn unknown_example_is_named() {
 fn certify_then_verify_the_demo_library() {
     let dir = scratch("certify");
     let cert = dir.join("cert.json");
-    let o = bin()
-        .args([
-            "certify",
-            "--library",
-            "models/demo-three-gaits.toml",
-            "--out",
-        ])
-        .arg(&cert)
-        .output()
-        .unwrap();
+    let o = certify_demo(None, &cert);
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(
         o.status.success(),
@@ -195,6 +186,16 @@ fn certify_then_verify_the_demo_library() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("REJECTED"));
 }
 
+/// `certify --library models/demo-three-gaits.toml [--key KEY] --out OUT`.
+fn certify_demo(key: Option<&std::path::Path>, out: &std::path::Path) -> std::process::Output {
+    let mut cmd = bin();
+    cmd.args(["certify", "--library", "models/demo-three-gaits.toml"]);
+    if let Some(k) = key {
+        cmd.arg("--key").arg(k);
+    }
+    cmd.arg("--out").arg(out).output().unwrap()
+}
+
 #[test]
 fn keygen_and_signing_with_a_given_key() {
     let dir = scratch("keygen");
@@ -208,18 +209,7 @@ fn keygen_and_signing_with_a_given_key() {
     let o = bin().args(["keygen", "--out"]).arg(&key).output().unwrap();
     assert!(!o.status.success());
     let cert = dir.join("c.json");
-    let o = bin()
-        .args([
-            "certify",
-            "--library",
-            "models/demo-three-gaits.toml",
-            "--key",
-        ])
-        .arg(&key)
-        .arg("--out")
-        .arg(&cert)
-        .output()
-        .unwrap();
+    let o = certify_demo(Some(&key), &cert);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let o = bin()
         .args(["verify", "--cert"])
@@ -231,18 +221,7 @@ fn keygen_and_signing_with_a_given_key() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     // The same key twice: byte-identical certificates.
     let cert2 = dir.join("c2.json");
-    let o = bin()
-        .args([
-            "certify",
-            "--library",
-            "models/demo-three-gaits.toml",
-            "--key",
-        ])
-        .arg(&key)
-        .arg("--out")
-        .arg(&cert2)
-        .output()
-        .unwrap();
+    let o = certify_demo(Some(&key), &cert2);
     assert!(o.status.success());
     assert_eq!(
         std::fs::read(&cert).unwrap(),
