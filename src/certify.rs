@@ -168,9 +168,13 @@ pub fn certify_library(lib: &Library) -> Result<Certified, CertifyError> {
 
     // 4. ω and μ.
     let mut omega_pairs: Vec<PairBound> = Vec::with_capacity(np * np);
+    // The secular-equation values come with each certified pair; their maximum is ω(κ).
+    let mut omega_exact = 0.0f64;
     for p in 0..np {
         for q in 0..np {
-            omega_pairs.push(certify_pair(p, q, &vs, &kappa)?.0);
+            let (bound, value) = certify_pair(p, q, &vs, &kappa)?;
+            omega_exact = omega_exact.max(value);
+            omega_pairs.push(bound);
         }
     }
     let omega = omega_pairs
@@ -178,7 +182,6 @@ pub fn certify_library(lib: &Library) -> Result<Certified, CertifyError> {
         .map(|b| b.t.clone())
         .max()
         .expect("nonempty");
-    let omega_exact = omega_float(&vs, to_f64(&kappa))?;
     let ratio = &omega / &kappa;
     let mu = simplest_in_interval(
         &ratio,
