@@ -8,6 +8,7 @@ pub mod examples;
 pub mod expr;
 pub mod io;
 pub mod library;
+pub mod ode;
 pub mod poly;
 pub mod rational;
 pub mod sim;
