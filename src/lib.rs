@@ -11,5 +11,6 @@ pub mod library;
 pub mod ode;
 pub mod poly;
 pub mod rational;
+pub mod rbd;
 pub mod sim;
 pub mod sos;
