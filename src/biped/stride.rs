@@ -1,0 +1,412 @@
+//! One step and one stride (two steps) of the closed loop, and the restricted Poincaré map.
+//!
+//! A step starts at a pre-impact state on `S ∩ Z`: impact (rigid, extended coordinates),
+//! relabel + mirror, post-impact correction, swing phase until the swing foot touches down
+//! after mid-step. A stride is two steps (left stance, then right stance); with `z = (q̇1, q̇2)`
+//! at the pre-impact instant, `z_{k+1} = ρ_p(z_k, F_e)`. The configuration on `S ∩ Z` is the
+//! common end-of-step posture, and nothing depends on the yaw `q1` (yaw equivariance), so
+//! the map is two-dimensional.
+//!
+//! A stride that does not end in a proper touchdown is a typed [`Fell`], never a state.
+
+use super::constraints::{Correction, NA, StepConstraints};
+use super::dynamics::{
+    Buffers, EV_FOOT, EV_KNEE, EV_NORMAL, EV_PHASE, EV_STALL, ExternalForce, Frame, FullOrder,
+    IMPACT_ARMED, Point, StepContext, ZeroDynamics, surface_state,
+};
+use super::model::{Biped, mirror};
+use crate::ode::{self, Outcome};
+use nalgebra::Vector3;
+
+/// Why a step did not end in a touchdown.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum Fell {
+    #[error("the phase stalled (θ̇ dropped to zero at s = {s:.3})")]
+    PhaseStall { s: f64 },
+    #[error("the swing foot touched the ground before mid-step (s = {s:.3})")]
+    Scuff { s: f64 },
+    #[error("a knee went below the ground (s = {s:.3})")]
+    KneeBelowGround { s: f64 },
+    #[error("the normal force at the stance foot became negative (s = {s:.3})")]
+    NegativeNormalForce { s: f64 },
+    #[error("the swing foot missed the ground (phase s = {s:.3} without touchdown)")]
+    Overshoot { s: f64 },
+    #[error("no touchdown within {t:.2} s")]
+    Timeout { t: f64 },
+    #[error(
+        "the impact impulse pulls the foot into the ground (vertical impulse {impulse:.3} N·s)"
+    )]
+    NegativeImpulse { impulse: f64 },
+    #[error("the old stance foot does not lift off after impact (vertical velocity {vz:.4} m/s)")]
+    NoLiftoff { vz: f64 },
+    #[error("the phase does not advance after impact (θ̇⁺ = {theta_dot:.4} rad/s)")]
+    NoProgress { theta_dot: f64 },
+    #[error("the dynamics failed: {0}")]
+    Dynamics(String),
+}
+
+/// Which closed-loop model integrates the swing phase.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Mode {
+    ZeroDynamics,
+    FullOrder,
+}
+
+#[derive(Clone, Debug)]
+pub struct StepOptions {
+    pub ode: ode::Options,
+    pub mode: Mode,
+    /// Compute torques, forces and clearances along the step (costs about one extra
+    /// dynamics evaluation per accepted integration step).
+    pub detail: bool,
+    /// Keep the sampled trajectory.
+    pub record: bool,
+    /// Longest allowed step duration, s.
+    pub t_max: f64,
+}
+
+impl Default for StepOptions {
+    fn default() -> Self {
+        StepOptions {
+            ode: ode::Options {
+                rtol: 1e-11,
+                atol: 1e-12,
+                ..ode::Options::default()
+            },
+            mode: Mode::ZeroDynamics,
+            detail: false,
+            record: false,
+            t_max: 3.0,
+        }
+    }
+}
+
+/// A pre-impact state (canonical coordinates of its frame).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PreImpact {
+    pub q: [f64; 9],
+    pub qd: [f64; 9],
+}
+
+/// A point of a recorded trajectory, in world coordinates where it matters.
+#[derive(Clone, Debug)]
+pub struct Sample {
+    /// Absolute time.
+    pub t: f64,
+    /// Canonical state of the step's frame.
+    pub q: [f64; 9],
+    pub qd: [f64; 9],
+    pub pelvis: Vector3<f64>,
+    pub stance_foot: Vector3<f64>,
+    pub force: Vector3<f64>,
+    pub y_error: f64,
+}
+
+/// What happened along a step.
+#[derive(Clone, Debug, Default)]
+pub struct StepReport {
+    pub duration: f64,
+    /// Ground impulse at touchdown of the step's start (step frame before relabelling).
+    pub impulse: Vector3<f64>,
+    pub liftoff: Vector3<f64>,
+    /// Step length: horizontal distance between the feet at the impact that starts it.
+    pub step_length: f64,
+    pub correction: Correction,
+    pub peak_torque: [f64; NA],
+    pub min_normal_force: f64,
+    pub max_friction_ratio: f64,
+    pub max_swing_height: f64,
+    /// Lowest swing-foot height over the middle of the step (0.25 ≤ s ≤ 0.75).
+    pub min_mid_clearance: f64,
+    pub max_y_error: f64,
+    pub samples: Vec<Sample>,
+}
+
+impl StepReport {
+    fn absorb(&mut self, p: &Point) {
+        for (pk, u) in self.peak_torque.iter_mut().zip(&p.u) {
+            *pk = pk.max(u.abs());
+        }
+        self.min_normal_force = self.min_normal_force.min(p.grf.z);
+        let tangential = (p.grf.x * p.grf.x + p.grf.y * p.grf.y).sqrt();
+        let ratio = if p.grf.z > 0.0 {
+            tangential / p.grf.z
+        } else {
+            f64::INFINITY
+        };
+        self.max_friction_ratio = self.max_friction_ratio.max(ratio);
+        self.max_swing_height = self.max_swing_height.max(p.foot_height);
+        if (0.25..=0.75).contains(&p.s) {
+            self.min_mid_clearance = self.min_mid_clearance.min(p.foot_height);
+        }
+        self.max_y_error = self.max_y_error.max(p.y_error);
+    }
+}
+
+/// The result of one step.
+#[derive(Clone, Debug)]
+pub struct StepOutcome {
+    pub pre: PreImpact,
+    pub frame: Frame,
+    pub report: StepReport,
+}
+
+/// One step from a pre-impact state: impact, relabel, swing phase to the next touchdown.
+pub fn step(
+    biped: &Biped,
+    constraints: &StepConstraints,
+    pre: &PreImpact,
+    frame: &Frame,
+    force: &dyn ExternalForce,
+    opts: &StepOptions,
+) -> Result<StepOutcome, Fell> {
+    let imp = biped.impact(&pre.q, &pre.qd).map_err(Fell::Dynamics)?;
+    if imp.impulse.z <= 0.0 {
+        return Err(Fell::NegativeImpulse {
+            impulse: imp.impulse.z,
+        });
+    }
+    if imp.liftoff.z < 0.0 {
+        return Err(Fell::NoLiftoff { vz: imp.liftoff.z });
+    }
+    let correction = constraints
+        .correction_for(&imp.q, &imp.qd)
+        .ok_or(Fell::NoProgress {
+            theta_dot: imp.qd[1],
+        })?;
+    let new_frame = Frame {
+        mirrored: !frame.mirrored,
+        foot: mirror(&(frame.foot + imp.foot)),
+        t0: frame.t0,
+    };
+    let ctx = StepContext {
+        biped,
+        constraints,
+        correction,
+        force,
+        frame: new_frame,
+    };
+    let mut report = StepReport {
+        impulse: imp.impulse,
+        liftoff: imp.liftoff,
+        step_length: (imp.foot.x * imp.foot.x + imp.foot.y * imp.foot.y).sqrt(),
+        correction,
+        min_normal_force: f64::INFINITY,
+        min_mid_clearance: f64::INFINITY,
+        ..Default::default()
+    };
+    let (t_end, x_end, index) = match opts.mode {
+        Mode::ZeroDynamics => {
+            let y0 = [imp.q[0], imp.q[1], imp.qd[0], imp.qd[1]];
+            let mut sys = ZeroDynamics {
+                ctx,
+                buf: Buffers::new(biped),
+            };
+            let mut states: Vec<(f64, [f64; 4])> = Vec::new();
+            let (outcome, _) = ode::solve(&mut sys, 0.0, y0, opts.t_max, &opts.ode, |s| {
+                if opts.detail || opts.record {
+                    states.push((s.t1, *s.y1()));
+                }
+            })
+            .map_err(|e| Fell::Dynamics(format!("{e:?}")))?;
+            if opts.detail || opts.record {
+                states.insert(0, (0.0, y0));
+                for (t, x) in &states {
+                    let p = sys
+                        .ctx
+                        .zd_accel(&mut sys.buf, new_frame.t0 + t, x, true)
+                        .map_err(Fell::Dynamics)?;
+                    record(
+                        biped,
+                        &mut report,
+                        &p,
+                        &new_frame,
+                        *t,
+                        opts.record,
+                        &mut sys.buf,
+                    );
+                }
+            }
+            match outcome {
+                Outcome::Reached { t, .. } => return Err(Fell::Timeout { t }),
+                Outcome::Event { index, t, y, .. } => {
+                    let cv = constraints.eval(y[1], &correction);
+                    let (q, qd) = surface_state(&y, &cv);
+                    (t, PreImpact { q, qd }, (index, cv.s))
+                }
+            }
+        }
+        Mode::FullOrder => {
+            let mut y0 = [0.0; 18];
+            y0[..9].copy_from_slice(&imp.q);
+            y0[9..].copy_from_slice(&imp.qd);
+            let mut sys = FullOrder {
+                ctx,
+                buf: Buffers::new(biped),
+            };
+            let mut states: Vec<(f64, [f64; 18])> = Vec::new();
+            let (outcome, _) = ode::solve(&mut sys, 0.0, y0, opts.t_max, &opts.ode, |s| {
+                if opts.detail || opts.record {
+                    states.push((s.t1, *s.y1()));
+                }
+            })
+            .map_err(|e| Fell::Dynamics(format!("{e:?}")))?;
+            if opts.detail || opts.record {
+                states.insert(0, (0.0, y0));
+                for (t, x) in &states {
+                    let p = sys
+                        .ctx
+                        .full_accel(&mut sys.buf, new_frame.t0 + t, x, true)
+                        .map_err(Fell::Dynamics)?;
+                    record(
+                        biped,
+                        &mut report,
+                        &p,
+                        &new_frame,
+                        *t,
+                        opts.record,
+                        &mut sys.buf,
+                    );
+                }
+            }
+            match outcome {
+                Outcome::Reached { t, .. } => return Err(Fell::Timeout { t }),
+                Outcome::Event { index, t, y, .. } => {
+                    let q: [f64; 9] = std::array::from_fn(|i| y[i]);
+                    let qd: [f64; 9] = std::array::from_fn(|i| y[9 + i]);
+                    let s = constraints.phase(q[1]);
+                    (t, PreImpact { q, qd }, (index, s))
+                }
+            }
+        }
+    };
+    let (index, s) = index;
+    match index {
+        EV_FOOT if s >= IMPACT_ARMED => {}
+        EV_FOOT => return Err(Fell::Scuff { s }),
+        EV_STALL => return Err(Fell::PhaseStall { s }),
+        EV_NORMAL => return Err(Fell::NegativeNormalForce { s }),
+        EV_KNEE => return Err(Fell::KneeBelowGround { s }),
+        EV_PHASE => return Err(Fell::Overshoot { s }),
+        other => return Err(Fell::Dynamics(format!("unknown event {other}"))),
+    }
+    report.duration = t_end;
+    Ok(StepOutcome {
+        pre: x_end,
+        frame: Frame {
+            t0: new_frame.t0 + t_end,
+            ..new_frame
+        },
+        report,
+    })
+}
+
+fn record(
+    biped: &Biped,
+    report: &mut StepReport,
+    p: &Point,
+    frame: &Frame,
+    t: f64,
+    keep: bool,
+    buf: &mut Buffers,
+) {
+    report.absorb(p);
+    if keep {
+        let pelvis = biped.body_point(&p.q, biped.torso, &biped.pelvis, buf.workspace());
+        report.samples.push(Sample {
+            t: frame.t0 + t,
+            q: p.q,
+            qd: p.qd,
+            pelvis: frame.to_world(&(pelvis + frame.foot)),
+            stance_foot: frame.to_world(&frame.foot),
+            force: frame.to_world(&p.force),
+            y_error: p.y_error,
+        });
+    }
+}
+
+/// A gait: the constraints of its left-stance and right-stance steps (canonical coordinates).
+#[derive(Clone, Debug, PartialEq)]
+pub struct GaitSteps {
+    pub steps: [StepConstraints; 2],
+}
+
+impl GaitSteps {
+    /// The pre-impact state on `S ∩ Z` with `z = (q̇1, q̇2)` and yaw `q1`.
+    pub fn pre_impact(&self, z: [f64; 2], yaw: f64) -> PreImpact {
+        let c = &self.steps[1];
+        let nom = c.nominal(c.theta_minus);
+        let mut q = [0.0; 9];
+        let mut qd = [0.0; 9];
+        q[0] = yaw;
+        q[1] = c.theta_minus;
+        qd[0] = z[0];
+        qd[1] = z[1];
+        for a in 0..NA {
+            q[2 + a] = nom.h[a];
+            qd[2 + a] = nom.dh[a] * z[1];
+        }
+        PreImpact { q, qd }
+    }
+}
+
+/// The result of one stride.
+#[derive(Clone, Debug)]
+pub struct StrideOutcome {
+    pub z: [f64; 2],
+    pub duration: f64,
+    /// Yaw change over the stride (rad, positive = counter-clockwise seen from above).
+    pub heading_change: f64,
+    /// Pelvis-independent displacement: the stance foot's, world frame.
+    pub displacement: Vector3<f64>,
+    pub steps: [StepReport; 2],
+    pub end: (PreImpact, Frame),
+}
+
+/// One stride of a gait from an arbitrary pre-impact state and frame (used by simulators
+/// that track the world pose across strides).
+pub fn stride_from(
+    biped: &Biped,
+    gait: &GaitSteps,
+    pre: &PreImpact,
+    frame: &Frame,
+    force: &dyn ExternalForce,
+    opts: &StepOptions,
+) -> Result<StrideOutcome, Fell> {
+    let a = step(biped, &gait.steps[0], pre, frame, force, opts)?;
+    let b = step(biped, &gait.steps[1], &a.pre, &a.frame, force, opts)?;
+    let yaw0 = if frame.mirrored { -pre.q[0] } else { pre.q[0] };
+    let yaw1 = if b.frame.mirrored {
+        -b.pre.q[0]
+    } else {
+        b.pre.q[0]
+    };
+    Ok(StrideOutcome {
+        z: [b.pre.qd[0], b.pre.qd[1]],
+        duration: a.report.duration + b.report.duration,
+        heading_change: yaw1 - yaw0,
+        displacement: b.frame.to_world(&b.frame.foot) - frame.to_world(&frame.foot),
+        steps: [a.report, b.report],
+        end: (b.pre, b.frame),
+    })
+}
+
+/// The restricted Poincaré map over one stride, `ρ_p(z, F_e)`, with its step reports.
+pub fn stride(
+    biped: &Biped,
+    gait: &GaitSteps,
+    z: [f64; 2],
+    force: &dyn ExternalForce,
+    opts: &StepOptions,
+) -> Result<StrideOutcome, Fell> {
+    if !(z[0].is_finite() && z[1].is_finite()) {
+        return Err(Fell::Dynamics(format!("z = {z:?} is not finite")));
+    }
+    let pre = gait.pre_impact(z, 0.0);
+    let frame = Frame {
+        mirrored: false,
+        foot: Vector3::zeros(),
+        t0: 0.0,
+    };
+    stride_from(biped, gait, &pre, &frame, force, opts)
+}
