@@ -47,6 +47,69 @@ enum Command {
     Simulate(SimulateArgs),
     /// List the built-in example maps.
     Examples,
+    /// The 3D biped: its gaits, its restricted Poincaré maps, its rigid-body dynamics.
+    #[command(subcommand)]
+    Biped(BipedCommand),
+}
+
+#[derive(Subcommand)]
+enum BipedCommand {
+    /// Per gait: fixed point z*, Jacobian eigenvalues, heading change, speed, step length,
+    /// stride time, peak torques, normal force, friction ratio, swing-foot clearance.
+    Gaits {
+        #[command(flatten)]
+        model: BipedModelArgs,
+        /// Print JSON instead of a table.
+        #[arg(long)]
+        json: bool,
+    },
+    /// One stride of the restricted Poincaré map: ρp(z, F).
+    Map {
+        #[command(flatten)]
+        model: BipedModelArgs,
+        /// Gait name (see `biped gaits`).
+        #[arg(long)]
+        gait: String,
+        /// z = (q̇1, q̇2) at the pre-impact instant, rad/s, e.g. `--z=-0.1,1.2`.
+        #[arg(long, allow_hyphen_values = true)]
+        z: String,
+        /// Constant horizontal force on the pelvis over the stride, N (world frame).
+        #[arg(long, allow_hyphen_values = true)]
+        force: Option<String>,
+        /// Integrate the 18-state full-order closed loop instead of the zero dynamics.
+        #[arg(long)]
+        full_order: bool,
+    },
+    /// D(q), the bias vector C(q,q̇)q̇ + G(q) and the joint order, as JSON.
+    Dynamics {
+        /// URDF file (default: the built-in models/biped3d.urdf). Any revolute tree.
+        #[arg(long)]
+        urdf: Option<PathBuf>,
+        /// Joint positions, comma separated (rad), in the printed joint order.
+        #[arg(long, allow_hyphen_values = true)]
+        q: String,
+        /// Joint velocities (rad/s); default zero.
+        #[arg(long, allow_hyphen_values = true)]
+        qd: Option<String>,
+    },
+    /// Re-run the gait design (Nelder–Mead on the constraint shapes) and write a gait file.
+    Design {
+        #[arg(long)]
+        out: PathBuf,
+        /// Objective evaluations per gait.
+        #[arg(long, default_value_t = 150)]
+        evals: usize,
+    },
+}
+
+#[derive(clap::Args)]
+struct BipedModelArgs {
+    /// URDF of the robot (default: the built-in models/biped3d.urdf).
+    #[arg(long)]
+    urdf: Option<PathBuf>,
+    /// Gait file (default: the built-in models/biped3d-gaits.toml).
+    #[arg(long)]
+    gaits: Option<PathBuf>,
 }
 
 #[derive(clap::Args)]
@@ -123,6 +186,7 @@ fn main() {
         Command::Keygen { out } => keygen(&out),
         Command::Certify(args) => certify(args),
         Command::Verify { cert, pubkey } => verify(&cert, pubkey.as_deref()),
+        Command::Biped(cmd) => biped(cmd),
         Command::Examples => {
             for (name, map, z, about) in safeswitch::examples::EXAMPLES {
                 println!("{name}\n    {about}\n    map: {map}\n    fixed point: {z}");
@@ -564,4 +628,190 @@ fn simulate(args: SimulateArgs) -> Result<()> {
         );
     }
     Ok(())
+}
+
+fn parse_floats(what: &str, text: &str) -> Result<Vec<f64>> {
+    text.split(',')
+        .map(|t| {
+            let v: f64 = t
+                .trim()
+                .parse()
+                .with_context(|| format!("{what}: `{}` is not a number", t.trim()))?;
+            if !v.is_finite() {
+                bail!("{what}: `{}` is not finite", t.trim());
+            }
+            Ok(v)
+        })
+        .collect()
+}
+
+fn load_biped(
+    args: &BipedModelArgs,
+) -> Result<(
+    safeswitch::biped::Biped,
+    safeswitch::biped::gait::Posture,
+    Vec<safeswitch::biped::Gait>,
+)> {
+    use safeswitch::biped::{Biped, GaitFile};
+    let biped = match &args.urdf {
+        Some(p) => Biped::load(p).with_context(|| format!("cannot use {}", p.display()))?,
+        None => Biped::builtin(),
+    };
+    let file = match &args.gaits {
+        Some(p) => GaitFile::load(p)?,
+        None => GaitFile::builtin(),
+    };
+    let (posture, gaits) = file.gaits(&biped)?;
+    Ok((biped, posture, gaits))
+}
+
+fn biped(cmd: BipedCommand) -> Result<()> {
+    use safeswitch::biped::report::{dynamics_json, summarise};
+    use safeswitch::biped::{ConstantForce, Mode, StepOptions, stride};
+    match cmd {
+        BipedCommand::Gaits { model, json } => {
+            let (biped, _, gaits) = load_biped(&model)?;
+            let opts = StepOptions::default();
+            let mut out = vec![];
+            for g in &gaits {
+                out.push(summarise(&biped, g, &opts).map_err(anyhow::Error::msg)?);
+            }
+            if json {
+                println!("{}", serde_json::to_string_pretty(&out)?);
+                return Ok(());
+            }
+            for s in &out {
+                let eig: Vec<String> = s
+                    .eigenvalues
+                    .iter()
+                    .map(|(re, im)| {
+                        if im.abs() < 1e-12 {
+                            format!("{re:.4}")
+                        } else {
+                            format!("{re:.4}{im:+.4}i")
+                        }
+                    })
+                    .collect();
+                println!("{} — {}", s.name, s.description);
+                println!(
+                    "  fixed point z* = (q̇1, q̇2) = ({:.6}, {:.6}) rad/s   ‖ρ(z*) − z*‖ = {:.1e}",
+                    s.fixed_point[0], s.fixed_point[1], s.residual
+                );
+                println!(
+                    "  Jacobian eigenvalues {}   spectral radius {:.4}",
+                    eig.join(", "),
+                    s.spectral_radius
+                );
+                println!(
+                    "  heading change {:+.2}°/stride   speed {:.3} m/s   step length {:.3} m   stride time {:.3} s",
+                    s.heading_change_deg, s.speed, s.step_length, s.stride_time
+                );
+                let t: Vec<String> = s.peak_torques.iter().map(|x| format!("{x:.1}")).collect();
+                println!("  peak torques q3…q9 [N·m]: {}", t.join(", "));
+                println!(
+                    "  min normal force {:.1} N   worst friction ratio {:.3}   swing-foot clearance {:.3} m (lowest mid-step {:.3} m)",
+                    s.min_normal_force,
+                    s.max_friction_ratio,
+                    s.swing_clearance,
+                    s.min_mid_clearance
+                );
+            }
+            Ok(())
+        }
+        BipedCommand::Map {
+            model,
+            gait,
+            z,
+            force,
+            full_order,
+        } => {
+            let (biped, _, gaits) = load_biped(&model)?;
+            let g = gaits.iter().find(|g| g.name == gait).with_context(|| {
+                let names: Vec<&str> = gaits.iter().map(|g| g.name.as_str()).collect();
+                format!("no gait `{gait}` (have: {})", names.join(", "))
+            })?;
+            let zv = parse_floats("--z", &z)?;
+            if zv.len() != 2 {
+                bail!("--z needs two numbers, q̇1,q̇2");
+            }
+            let f = match &force {
+                Some(t) => {
+                    let v = parse_floats("--force", t)?;
+                    if v.len() != 2 {
+                        bail!("--force needs two numbers, FX,FY");
+                    }
+                    [v[0], v[1]]
+                }
+                None => [0.0, 0.0],
+            };
+            let opts = StepOptions {
+                mode: if full_order {
+                    Mode::FullOrder
+                } else {
+                    Mode::ZeroDynamics
+                },
+                ..StepOptions::default()
+            };
+            match stride(&biped, &g.steps, [zv[0], zv[1]], &ConstantForce(f), &opts) {
+                Ok(r) => {
+                    println!(
+                        "{}",
+                        serde_json::to_string_pretty(&json!({
+                            "gait": g.name,
+                            "z": zv,
+                            "force": f,
+                            "model": if full_order { "full-order" } else { "zero-dynamics" },
+                            "outcome": "stride",
+                            "rho": r.z,
+                            "stride_time": r.duration,
+                            "heading_change_deg": r.heading_change.to_degrees(),
+                            "displacement": [r.displacement.x, r.displacement.y],
+                        }))?
+                    );
+                    Ok(())
+                }
+                Err(fell) => {
+                    println!(
+                        "{}",
+                        serde_json::to_string_pretty(&json!({
+                            "gait": g.name, "z": zv, "force": f,
+                            "outcome": "fell", "reason": fell.to_string(),
+                        }))?
+                    );
+                    bail!("the robot fell: {fell}")
+                }
+            }
+        }
+        BipedCommand::Dynamics { urdf, q, qd } => {
+            let model = match &urdf {
+                Some(p) => safeswitch::rbd::Model::from_urdf_file(p)
+                    .with_context(|| format!("cannot use {}", p.display()))?,
+                None => safeswitch::rbd::biped3d(),
+            };
+            let qv = parse_floats("--q", &q)?;
+            let qdv = match &qd {
+                Some(t) => parse_floats("--qd", t)?,
+                None => vec![0.0; model.dof()],
+            };
+            let v = dynamics_json(&model, &qv, &qdv).map_err(anyhow::Error::msg)?;
+            println!("{}", serde_json::to_string_pretty(&v)?);
+            Ok(())
+        }
+        BipedCommand::Design { out, evals } => {
+            let biped = safeswitch::biped::Biped::builtin();
+            let opts = StepOptions::default();
+            let file = safeswitch::biped::design::design_library(
+                &biped,
+                &safeswitch::biped::gait::PostureParams::default(),
+                evals,
+                &opts,
+                |m| eprintln!("{m}"),
+            )
+            .map_err(anyhow::Error::msg)?;
+            safeswitch::io::write_atomic(&out, file.to_toml().as_bytes())
+                .with_context(|| format!("cannot write {}", out.display()))?;
+            println!("wrote {}", out.display());
+            Ok(())
+        }
+    }
 }
