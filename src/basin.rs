@@ -45,6 +45,12 @@ pub struct BasinOptions {
     pub rel_tol: f64,
     /// Upper limit on bisection and bracketing steps together.
     pub max_steps: usize,
+    /// Largest level to consider (e.g. the largest `{V ≤ c}` inside the region where a fitted
+    /// map was sampled); `None`: no limit.
+    pub max_level: Option<f64>,
+    /// Half-widths of a box around the fixed point the basin must stay inside (the region
+    /// where a fitted map was sampled): caps the level at `min_i w_i² / (P⁻¹)_ii`.
+    pub within_box: Option<Vec<f64>>,
 }
 
 impl Default for BasinOptions {
@@ -55,6 +61,8 @@ impl Default for BasinOptions {
             multiplier_half_degree: None,
             rel_tol: 1e-5,
             max_steps: 80,
+            max_level: None,
+            within_box: None,
         }
     }
 }
@@ -432,11 +440,42 @@ pub fn certify_basin(
     let mut solves = 0usize;
     let mut steps = 0usize;
     let (mut lo, mut hi): (f64, Option<f64>);
-    if problem.feasible(1.0, &mut solves)? {
-        lo = 1.0;
+    let box_cap = match &options.within_box {
+        None => None,
+        Some(w) => {
+            if w.len() != n {
+                return Err(BasinError::Dimension(format!(
+                    "the box needs {n} half-widths"
+                )));
+            }
+            let inv = p_f
+                .clone()
+                .try_inverse()
+                .ok_or_else(|| BasinError::LyapunovNotPd("P is singular".into()))?;
+            Some(
+                (0..n)
+                    .map(|i| w[i] * w[i] / inv[(i, i)])
+                    .fold(f64::INFINITY, f64::min),
+            )
+        }
+    };
+    let cap = match (options.max_level, box_cap) {
+        (Some(a), Some(b)) => Some(a.min(b)),
+        (a, b) => a.or(b),
+    }
+    .filter(|c| c.is_finite() && *c > 0.0);
+    let start = cap.map_or(1.0, |c| c.min(1.0));
+    if let Some(c) = cap
+        && problem.feasible(c, &mut solves)?
+    {
+        // the whole allowed region is certifiable: no search
+        lo = c;
         hi = None;
-        let mut c = 1.0;
-        while steps < options.max_steps && c < 1e12 {
+    } else if problem.feasible(start, &mut solves)? {
+        lo = start;
+        hi = cap.filter(|c| *c > start);
+        let mut c = start;
+        while hi.is_none() && steps < options.max_steps && c < 1e12 {
             steps += 1;
             c *= 4.0;
             if problem.feasible(c, &mut solves)? {
@@ -446,9 +485,14 @@ pub fn certify_basin(
                 break;
             }
         }
+        if let (Some(h), Some(cap)) = (hi, cap)
+            && h > cap
+        {
+            hi = Some(cap);
+        }
     } else {
-        hi = Some(1.0);
-        let mut c = 1.0;
+        hi = Some(start);
+        let mut c = start;
         loop {
             steps += 1;
             c *= 0.25;

@@ -206,3 +206,42 @@ fn decay_below_linear_rate_is_refused() {
         Err(BasinError::InvalidDecay { .. })
     ));
 }
+
+/// `max_level` caps the search: the certified level is the cap when the cap is feasible, and
+/// the usual optimum when the cap is above it.
+#[test]
+fn max_level_caps_the_basin() {
+    let map = vec![poly(1, &[(&[1], "1/2"), (&[2], "1")])];
+    let zstar = vec![r("0")];
+    let base = BasinOptions {
+        decay: Some(r("99999/100000")),
+        lyapunov: Some(vec![vec![r("1")]]),
+        ..BasinOptions::default()
+    };
+    let capped = certify_basin(
+        &map,
+        &zstar,
+        &BasinOptions {
+            max_level: Some(0.1),
+            ..base.clone()
+        },
+    )
+    .expect("capped basin");
+    let c = to_f64(capped.level());
+    assert!(c <= 0.1 && c >= 0.1 * (1.0 - 1e-4), "capped level {c}");
+    kernel::check_basin(&capped.certificate, &kernel::Limits::default()).expect("kernel accepts");
+    let loose = certify_basin(
+        &map,
+        &zstar,
+        &BasinOptions {
+            max_level: Some(10.0),
+            ..base
+        },
+    )
+    .expect("basin");
+    let c = to_f64(loose.level());
+    assert!(
+        (0.999 * 0.25..=0.25).contains(&c),
+        "level {c} with a cap above the optimum"
+    );
+}
