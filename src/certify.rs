@@ -92,6 +92,7 @@ pub fn certify_library(lib: &Library) -> Result<Certified, CertifyError> {
             decay: p.decay.clone().or_else(|| lib.settings.decay.clone()),
             lyapunov: p.lyapunov.clone(),
             rel_tol: lib.settings.rel_tol,
+            within_box: p.within_box.clone(),
             ..BasinOptions::default()
         };
         let b = certify_basin(&p.map, &p.fixed_point, &options).map_err(|source| {
@@ -163,7 +164,9 @@ pub fn certify_library(lib: &Library) -> Result<Certified, CertifyError> {
             }
             k.clone()
         }
-        Kappa::Auto => auto_kappa(&vs, cmin_f, r_star_f, to_f64(&lambda), &lib.settings)?,
+        Kappa::Auto | Kappa::MaxMargin => {
+            auto_kappa(&vs, cmin_f, r_star_f, to_f64(&lambda), &lib.settings)?
+        }
     };
 
     // 4. ω and μ.
@@ -353,12 +356,18 @@ fn auto_kappa(
             64
         };
         let na = mu.ln() / (eps / lambda).ln();
-        let better = match best {
-            None => true,
-            Some((bn0, bna, _)) => n0 > bn0 || (n0 == bn0 && na < bna),
+        let better = match (&settings.kappa, best) {
+            (_, None) => true,
+            (Kappa::MaxMargin, Some((_, slack, _))) => r_star / mu.powi(n0 as i32) - omega > slack,
+            (_, Some((bn0, bna, _))) => n0 > bn0 || (n0 == bn0 && na < bna),
+        };
+        // for MaxMargin the second slot holds the slack
+        let score = match settings.kappa {
+            Kappa::MaxMargin => r_star / mu.powi(n0 as i32) - omega,
+            _ => na,
         };
         if n0 >= 1 && better {
-            best = Some((n0, na, kappa));
+            best = Some((n0, score, kappa));
         }
     }
     let (_, _, kappa) = best.ok_or(BoundsError::NoKappa { r_star })?;

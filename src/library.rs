@@ -4,7 +4,7 @@
 //! name = "demo: three gaits"
 //!
 //! [settings]
-//! kappa = "auto"        # or an exact number, e.g. "1/500"
+//! kappa = "auto"        # or "max-margin", or an exact number, e.g. "1/500"
 //! epsilon = "0.95"      # optional; default halfway between λ and 1
 //! decay = "0.35"        # optional common λ for every basin search
 //!
@@ -62,7 +62,12 @@ struct PrimitiveFile {
 /// How κ is chosen.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Kappa {
+    /// Maximise N̄0, then minimise N̄a.
     Auto,
+    /// Among κ with N̄0 ≥ 1, maximise the nesting slack `r*/μ^N̄0 − ω`, which is what the
+    /// disturbance margin δ is made of (for primitives whose basins nearly coincide, where
+    /// N̄0 = 1 is all there is and `Auto` leaves almost no slack).
+    MaxMargin,
     Value(BigRational),
 }
 
@@ -83,6 +88,27 @@ pub struct Primitive {
     pub fixed_point: Vec<BigRational>,
     pub decay: Option<BigRational>,
     pub lyapunov: Option<Vec<Vec<BigRational>>>,
+    /// Half-widths of the box around the fixed point the basin must stay in (a fitted map is
+    /// only trusted where it was sampled); `None` for maps given exactly.
+    pub within_box: Option<Vec<f64>>,
+}
+
+/// `ρ(z) = z* + f(z − z*)`: a map given in deviation coordinates, in absolute coordinates.
+pub fn from_deviation(
+    f: &[Polynomial<BigRational>],
+    fixed_point: &[BigRational],
+) -> Vec<Polynomial<BigRational>> {
+    let n = fixed_point.len();
+    let shift: Vec<Polynomial<BigRational>> = (0..n)
+        .map(|i| Polynomial::var(n, i).sub(&Polynomial::constant(n, fixed_point[i].clone())))
+        .collect();
+    f.iter()
+        .enumerate()
+        .map(|(i, f)| {
+            f.compose(&shift)
+                .add(&Polynomial::constant(n, fixed_point[i].clone()))
+        })
+        .collect()
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -142,6 +168,7 @@ pub fn parse(bytes: &[u8], origin: &str) -> Result<Library, LibraryError> {
     let s = &file.settings;
     let kappa = match s.kappa.as_deref() {
         None | Some("auto") => Kappa::Auto,
+        Some("max-margin") => Kappa::MaxMargin,
         Some(v) => Kappa::Value(exact("kappa", v).map_err(LibraryError::Settings)?),
     };
     let opt = |name: &str, v: &Option<String>| -> Result<Option<BigRational>, LibraryError> {
@@ -205,22 +232,7 @@ pub fn parse(bytes: &[u8], origin: &str) -> Result<Library, LibraryError> {
             .collect::<Result<Vec<_>, _>>()?;
         let map = match p.coordinates.as_deref().unwrap_or("absolute") {
             "absolute" => parsed,
-            "deviation" => {
-                // ρ(z) = z* + f(z − z*).
-                let shift: Vec<Polynomial<BigRational>> = (0..n)
-                    .map(|i| {
-                        Polynomial::var(n, i).sub(&Polynomial::constant(n, fixed_point[i].clone()))
-                    })
-                    .collect();
-                parsed
-                    .iter()
-                    .enumerate()
-                    .map(|(i, f)| {
-                        f.compose(&shift)
-                            .add(&Polynomial::constant(n, fixed_point[i].clone()))
-                    })
-                    .collect()
-            }
+            "deviation" => from_deviation(&parsed, &fixed_point),
             other => {
                 return Err(err(format!(
                     "coordinates = {other:?}; expected \"absolute\" or \"deviation\""
@@ -248,6 +260,7 @@ pub fn parse(bytes: &[u8], origin: &str) -> Result<Library, LibraryError> {
             fixed_point,
             decay,
             lyapunov,
+            within_box: None,
         });
     }
     let n = primitives[0].fixed_point.len();

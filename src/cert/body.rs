@@ -40,8 +40,41 @@ fn pairs(ps: &[PairBound]) -> Value {
     )
 }
 
-/// Builds the body for a certified library. Deterministic: no clock, no randomness.
+/// Builds the body for a certified library given exactly (TOML). Deterministic: no clock, no
+/// randomness.
 pub fn body(lib: &Library, c: &Certified) -> Value {
+    body_with(
+        lib,
+        c,
+        "polynomial primitive library (TOML)",
+        json!({
+            "note": "Empirical or floating-point information; the kernel does not check it.",
+            "polynomial_maps": "the maps are given exactly by the library file; no fit residual applies",
+        }),
+    )
+}
+
+/// Floating-point numbers of informational sections as decimal strings (the canonical
+/// envelope admits integers only: every number a verifier reads must be exact, so a float is
+/// shown for what it is, a rounded decimal).
+pub fn stringify_floats(v: Value) -> Value {
+    match v {
+        Value::Number(n) if n.is_f64() => {
+            Value::String(format!("{}", n.as_f64().unwrap_or(f64::NAN)))
+        }
+        Value::Array(a) => Value::Array(a.into_iter().map(stringify_floats).collect()),
+        Value::Object(o) => Value::Object(
+            o.into_iter()
+                .map(|(k, x)| (k, stringify_floats(x)))
+                .collect(),
+        ),
+        other => other,
+    }
+}
+
+/// The body with a model kind and an `evidence` section of the caller's (for fitted maps:
+/// the empirical fit residuals and force sensitivities, which the kernel does not check).
+pub fn body_with(lib: &Library, c: &Certified, kind: &str, evidence: Value) -> Value {
     let cert = &c.certificate;
     let primitives: Vec<Value> = cert
         .names
@@ -62,12 +95,13 @@ pub fn body(lib: &Library, c: &Certified) -> Value {
         .collect();
     let kappa_setting = match &lib.settings.kappa {
         Kappa::Auto => "auto".to_string(),
+        Kappa::MaxMargin => "max-margin".to_string(),
         Kappa::Value(k) => k.to_string(),
     };
     json!({
         "schema": safeswitch_kernel::body::SCHEMA,
         "tool": format!("safeswitch {}", env!("CARGO_PKG_VERSION")),
-        "model": {"name": lib.name, "sha256": lib.sha256, "kind": "polynomial primitive library (TOML)"},
+        "model": {"name": lib.name, "sha256": lib.sha256, "kind": kind},
         "settings": {
             "kappa": kappa_setting,
             "epsilon": lib.settings.epsilon.as_ref().map(|e| e.to_string()).unwrap_or_else(|| "default".into()),
@@ -90,9 +124,6 @@ pub fn body(lib: &Library, c: &Certified) -> Value {
             "lambda_max": qs(&cert.disturbance.lambda_max),
             "sqrt_bound": qs(&cert.disturbance.sqrt_bound),
         },
-        "evidence": {
-            "note": "Empirical or floating-point information; the kernel does not check it.",
-            "polynomial_maps": "the maps are given exactly by the library file; no fit residual applies",
-        },
+        "evidence": stringify_floats(evidence),
     })
 }
