@@ -15,7 +15,7 @@ pub enum StepFailure {
     Input(String),
 }
 
-pub trait Primitive: Sync {
+pub trait Primitive: Send + Sync {
     fn name(&self) -> &str;
     /// Dimension of the state z.
     fn dim(&self) -> usize;
@@ -45,7 +45,7 @@ impl Primitive for crate::sim::SimPrimitive {
         if z.len() != n || w.len() != n || out.len() != n {
             return Err(StepFailure::Input(format!("expected {n}-vectors")));
         }
-        crate::sim::SimPrimitive::step(self, z, out);
+        self.step_polynomial(z, out);
         for (o, d) in out.iter_mut().zip(w) {
             *o += d;
         }

@@ -46,6 +46,17 @@ impl Compiled {
     }
 }
 
+/// The true map a certified primitive stands for (e.g. the biped's stride map, of which the
+/// certificate holds a fit).
+#[derive(Clone)]
+pub struct Truth(pub std::sync::Arc<dyn crate::primitive::Primitive>);
+
+impl std::fmt::Debug for Truth {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "Truth({})", self.0.name())
+    }
+}
+
 /// One primitive, in floating point, for simulation.
 #[derive(Clone, Debug)]
 pub struct SimPrimitive {
@@ -55,6 +66,9 @@ pub struct SimPrimitive {
     /// Row-major P.
     pub p: Vec<f64>,
     pub level: f64,
+    /// When set, strides run on this map instead of the certificate's polynomial; a stride
+    /// that fails (the robot fell) gives a NaN state, which counts as an escape.
+    pub truth: Option<Truth>,
 }
 
 impl SimPrimitive {
@@ -80,8 +94,21 @@ impl SimPrimitive {
         }
     }
 
-    /// ρ(z) into `out` (no allocation).
+    /// ρ(z) into `out` (no allocation): the true map when one is attached, else the
+    /// certificate's polynomial.
     pub fn step(&self, z: &[f64], out: &mut [f64]) {
+        if let Some(Truth(t)) = &self.truth {
+            let zero = [0.0f64; 12];
+            if t.step(z, &zero[..t.input_dim().min(12)], out).is_err() {
+                out.fill(f64::NAN);
+            }
+            return;
+        }
+        self.step_polynomial(z, out);
+    }
+
+    /// The certificate's polynomial map.
+    pub fn step_polynomial(&self, z: &[f64], out: &mut [f64]) {
         let mut powers = [[1.0f64; 17]; 12];
         let maxe = self
             .map
@@ -130,6 +157,7 @@ impl System {
                 center: b.fixed_point.iter().map(to_f64).collect(),
                 p: b.lyapunov.iter().flatten().map(to_f64).collect(),
                 level: to_f64(&b.level),
+                truth: None,
             })
             .collect();
         let d = &cert.disturbance;
@@ -157,6 +185,14 @@ impl System {
             bound: to_f64(&bound),
             reach: to_f64(&reach),
         }
+    }
+
+    /// Run the primitives on their true maps (matched by position).
+    pub fn with_truths(mut self, truths: Vec<Truth>) -> Self {
+        for (p, t) in self.prims.iter_mut().zip(truths) {
+            p.truth = Some(t);
+        }
+        self
     }
 
     /// A full token bucket of the certified ADT(N̄0, N̄a).
