@@ -41,6 +41,7 @@ pub fn shape_to_vec(s: &StepShape) -> [f64; 7] {
 
 pub fn vec_to_shape(v: &[f64; 7]) -> StepShape {
     StepShape {
+        start_rate: None,
         ankle_roll: v[0],
         stance_knee: v[1],
         torso_pitch: v[2],
@@ -62,7 +63,7 @@ pub fn gait_steps(posture: &Posture, shapes: &[StepShape; 2]) -> GaitSteps {
 
 /// Fixed point of a shape, found from `z0` (first a few plain iterations of the map, which
 /// converge when the gait is stable, then Newton).
-pub fn evaluate(
+pub fn fixed_point_of(
     biped: &Biped,
     posture: &Posture,
     shapes: &[StepShape; 2],
@@ -81,6 +82,33 @@ pub fn evaluate(
         .or_else(|_| fixed_point(biped, &steps, z0, 1e-11, opts))
 }
 
+/// Fixed point of a shape after matching each step's start rate to its post-impact velocity
+/// on the orbit (two rounds: the orbit moves a little when the rates change). Returns the
+/// matched shapes.
+pub fn evaluate(
+    biped: &Biped,
+    posture: &Posture,
+    shapes: &[StepShape; 2],
+    z0: [f64; 2],
+    opts: &StepOptions,
+) -> Result<([StepShape; 2], FixedPoint), String> {
+    let mut shapes = *shapes;
+    let mut fp = fixed_point_of(biped, posture, &shapes, z0, opts)?;
+    let span = posture.theta_minus() - posture.theta_plus();
+    for _ in 0..2 {
+        for (k, shape) in shapes.iter_mut().enumerate() {
+            let c = step_constraints(posture, shape);
+            let v0 = fp.stride.steps[k].correction.v0;
+            let rate: [f64; 7] = std::array::from_fn(|j| {
+                (c.alpha[j][1] - c.alpha[j][0]) * super::constraints::DEGREE as f64 / span + v0[j]
+            });
+            shape.start_rate = Some(rate);
+        }
+        fp = fixed_point_of(biped, posture, &shapes, fp.z, opts)?;
+    }
+    Ok((shapes, fp))
+}
+
 /// The penalty objective (smaller is better).
 pub fn objective(target: &Target, fp: &FixedPoint) -> f64 {
     let s = GaitSummary::from_fixed_point("", "", fp);
@@ -91,6 +119,7 @@ pub fn objective(target: &Target, fp: &FixedPoint) -> f64 {
         + 10.0 * hinge(s.max_friction_ratio - 0.45)
         + 1e-3 * hinge(40.0 - s.min_normal_force)
         + 1e4 * hinge(0.02 - s.min_mid_clearance)
+        + 1e-4 * hinge(s.peak_torques.iter().fold(0.0f64, |a, b| a.max(*b)) - 150.0)
 }
 
 /// Nelder–Mead minimisation (standard coefficients), deterministic; `f` may return ∞ for
@@ -188,6 +217,7 @@ pub fn apply(base: &[StepShape; 2], knobs: &[Knob], x: &[f64]) -> [StepShape; 2]
             }
         }
     }
+    // the start rates are re-matched by `evaluate`
     [vec_to_shape(&v[0]), vec_to_shape(&v[1])]
 }
 
@@ -219,7 +249,7 @@ pub fn design_gait(
         |x| {
             let shapes = apply(base, knobs, x);
             match evaluate(biped, posture, &shapes, z_guess, opts) {
-                Ok(fp) => {
+                Ok((_, fp)) => {
                     let v = objective(target, &fp);
                     if v.is_finite() {
                         z_guess = fp.z;
@@ -233,8 +263,7 @@ pub fn design_gait(
         &vec![0.05; knobs.len()],
         max_evals,
     );
-    let shapes = apply(base, knobs, &x);
-    let fp = evaluate(biped, posture, &shapes, z_guess, opts)?;
+    let (shapes, fp) = evaluate(biped, posture, &apply(base, knobs, &x), z_guess, opts)?;
     Ok((
         GaitEntry {
             name: target.name.clone(),
@@ -289,8 +318,8 @@ pub fn design_library(
     };
     let anti = [Knob::Anti(4), Knob::Anti(0), Knob::Anti(5)];
     for target in [
-        turn("G0", "turns clockwise", -0.35),
-        turn("G2", "turns counter-clockwise", 0.35),
+        turn("G0", "turns clockwise", -0.175),
+        turn("G2", "turns counter-clockwise", 0.175),
     ] {
         let search = Search {
             base: &g1.steps,

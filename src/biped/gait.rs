@@ -150,6 +150,12 @@ pub struct StepShape {
     pub swing_hip_roll: f64,
     pub swing_hip_pitch: f64,
     pub swing_knee: f64,
+    /// `dq_a/dθ` at the start of the step (sets the second Bézier coefficient). The design
+    /// matches it to the post-impact velocity at the fixed point, so that the post-impact
+    /// correction vanishes on the periodic orbit and is small near it; `None` keeps the
+    /// straight-line rate.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub start_rate: Option<[f64; NA]>,
 }
 
 /// The bump profile over the Bézier coefficients: zero at the ends and at the
@@ -178,6 +184,11 @@ pub fn step_constraints(posture: &Posture, shape: &StepShape) -> StepConstraints
         let (a0, am) = (posture.q_start[2 + j], posture.q_end[2 + j]);
         for (k, a) in alpha[j].iter_mut().enumerate() {
             *a = a0 + (am - a0) * k as f64 / DEGREE as f64 + bumps[j] * BUMP[k];
+        }
+        if let Some(rate) = shape.start_rate {
+            // b'(0) = M (α_1 − α_0) / span
+            alpha[j][1] =
+                a0 + rate[j] * (posture.theta_minus() - posture.theta_plus()) / DEGREE as f64;
         }
         // b'(1) = M (α_M − α_{M−1}) / span must equal the common end slope
         alpha[j][DEGREE - 1] =
@@ -256,7 +267,14 @@ impl GaitFile {
         }
         for g in &f.gaits {
             let s = &g.steps;
-            let all = s.iter().flat_map(|x| x.joint_bumps()).chain(g.fixed_point);
+            let all = s
+                .iter()
+                .flat_map(|x| {
+                    x.joint_bumps()
+                        .into_iter()
+                        .chain(x.start_rate.unwrap_or_default())
+                })
+                .chain(g.fixed_point);
             if !all.into_iter().all(finite) {
                 return Err(GaitError::Invalid(format!(
                     "gait `{}` has a non-finite number",
