@@ -7,6 +7,7 @@ pub mod cert;
 pub mod certify;
 pub mod examples;
 pub mod expr;
+pub mod fit;
 pub mod io;
 pub mod library;
 pub mod ode;
