@@ -1,0 +1,936 @@
+//! Following a leader by switching among gait primitives (the paper's Section IV-D).
+//!
+//! A leader moves along an intended path `p_L(t)` (absolute time) and pulls the pelvis E
+//! through an impedance, `F_e = K_L (p_L − p_E) + N_L (ṗ_L − ṗ_E)` (horizontal components,
+//! scalar gains). The biped does not know `p_L`; after each stride it integrates the force
+//! over the stride, reads the direction `Φ_k` of the impulse and picks the next primitive,
+//! `σ(k+1) = sign(Φ_k) + 1` (0 = G0 clockwise, 1 = G1 straight, 2 = G2 counter-clockwise).
+//!
+//! [`run`] walks a [`Scenario`] stride by stride with the force acting continuously,
+//! [`path_svg`] and [`signal_svg`] draw the result (top view in the style of the paper's
+//! Figs. 5–6, and the switching signal), and [`check_run`] confronts a run with basin
+//! ellipses and an average-dwell-time constraint (the certificate's inputs, passed in by the
+//! caller).
+//!
+//! World frame: X forward (the biped's initial heading is +X at yaw 0), Y left, Z up; the
+//! heading ψ is the stance-foot yaw (positive counter-clockwise seen from above).
+
+use super::dynamics::{ExternalForce, Frame};
+use super::gait::Gait;
+use super::model::Biped;
+use super::stride::{Fell, Mode, PreImpact, StepOptions, StrideOutcome, stride_from};
+use crate::rbd::Workspace;
+use crate::sim::adt::{admissible, switches};
+use nalgebra::Vector3;
+use std::f64::consts::{FRAC_PI_2, PI};
+use std::fmt::Write;
+
+/// The leader's intended path, relative to the biped's initial pose (its pelvis position and
+/// heading at `t = 0`); [`LeaderPath::anchored`] places it in the world.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum LeaderPath {
+    /// A straight line at `speed` (m/s), in the direction `heading` (rad, counter-clockwise)
+    /// relative to the biped's initial heading (0 = straight ahead).
+    Straight { speed: f64, heading: f64 },
+    /// A circular arc of `radius` (m), tangent to the initial heading at the start, turning
+    /// left (counter-clockwise) or right, travelled at `speed`.
+    Curve {
+        speed: f64,
+        radius: f64,
+        turn_left: bool,
+    },
+    /// An S-curve: `lead` metres straight, an arc of `radius` turning left by `angle` (rad),
+    /// an arc of the same radius turning right by `angle` (back to the initial heading, offset
+    /// to the left), then straight on.
+    SCurve {
+        speed: f64,
+        lead: f64,
+        radius: f64,
+        angle: f64,
+    },
+}
+
+impl LeaderPath {
+    pub fn speed(&self) -> f64 {
+        match *self {
+            LeaderPath::Straight { speed, .. }
+            | LeaderPath::Curve { speed, .. }
+            | LeaderPath::SCurve { speed, .. } => speed,
+        }
+    }
+
+    /// The path in the world, starting at `origin` with the biped's initial heading `psi0`.
+    pub fn anchored(&self, origin: [f64; 2], psi0: f64) -> Trajectory {
+        let dir = |a: f64| [a.cos(), a.sin()];
+        let mut pieces = Vec::new();
+        match *self {
+            LeaderPath::Straight { heading, .. } => pieces.push(Piece::Line {
+                start: origin,
+                dir: dir(psi0 + heading),
+                length: f64::INFINITY,
+            }),
+            LeaderPath::Curve {
+                radius, turn_left, ..
+            } => pieces.push(Piece::arc(origin, psi0, radius, turn_left, f64::INFINITY)),
+            LeaderPath::SCurve {
+                lead,
+                radius,
+                angle,
+                ..
+            } => {
+                let d = dir(psi0);
+                pieces.push(Piece::Line {
+                    start: origin,
+                    dir: d,
+                    length: lead,
+                });
+                let p1 = [origin[0] + lead * d[0], origin[1] + lead * d[1]];
+                let a1 = Piece::arc(p1, psi0, radius, true, radius * angle);
+                let p2 = a1.end();
+                pieces.push(a1);
+                let a2 = Piece::arc(p2, psi0 + angle, radius, false, radius * angle);
+                let p3 = a2.end();
+                pieces.push(a2);
+                pieces.push(Piece::Line {
+                    start: p3,
+                    dir: d,
+                    length: f64::INFINITY,
+                });
+            }
+        }
+        Trajectory {
+            speed: self.speed(),
+            pieces,
+        }
+    }
+}
+
+/// One piece of a path, parametrised by arc length.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Piece {
+    Line {
+        start: [f64; 2],
+        dir: [f64; 2],
+        length: f64,
+    },
+    /// Arc about `center`; the point at arc length `s` is at angle `angle0 + turn·s/radius`
+    /// (`turn` = +1 left, −1 right).
+    Arc {
+        center: [f64; 2],
+        radius: f64,
+        angle0: f64,
+        turn: f64,
+        length: f64,
+    },
+}
+
+impl Piece {
+    /// The arc starting at `start` with tangent heading `heading`.
+    fn arc(start: [f64; 2], heading: f64, radius: f64, left: bool, length: f64) -> Piece {
+        let turn = if left { 1.0 } else { -1.0 };
+        let normal = heading + turn * FRAC_PI_2;
+        let center = [
+            start[0] + radius * normal.cos(),
+            start[1] + radius * normal.sin(),
+        ];
+        Piece::Arc {
+            center,
+            radius,
+            angle0: normal + PI,
+            turn,
+            length,
+        }
+    }
+
+    fn length(&self) -> f64 {
+        match *self {
+            Piece::Line { length, .. } | Piece::Arc { length, .. } => length,
+        }
+    }
+
+    /// Position and unit tangent at arc length `s` from the piece's start.
+    fn at(&self, s: f64) -> ([f64; 2], [f64; 2]) {
+        match *self {
+            Piece::Line { start, dir, .. } => ([start[0] + s * dir[0], start[1] + s * dir[1]], dir),
+            Piece::Arc {
+                center,
+                radius,
+                angle0,
+                turn,
+                ..
+            } => {
+                let a = angle0 + turn * s / radius;
+                (
+                    [center[0] + radius * a.cos(), center[1] + radius * a.sin()],
+                    [-turn * a.sin(), turn * a.cos()],
+                )
+            }
+        }
+    }
+
+    fn end(&self) -> [f64; 2] {
+        self.at(self.length()).0
+    }
+
+    /// Signed distance of `p` from the piece (positive = left of the direction of travel),
+    /// and the unsigned distance to the nearest point of the piece (for choosing the piece).
+    fn offset(&self, p: [f64; 2]) -> (f64, f64) {
+        match *self {
+            Piece::Line { start, dir, length } => {
+                let (dx, dy) = (p[0] - start[0], p[1] - start[1]);
+                let along = dx * dir[0] + dy * dir[1];
+                let lateral = dir[0] * dy - dir[1] * dx;
+                let s = along.clamp(0.0, length);
+                let (q, _) = self.at(s);
+                (lateral, (p[0] - q[0]).hypot(p[1] - q[1]))
+            }
+            Piece::Arc {
+                center,
+                radius,
+                angle0,
+                turn,
+                length,
+            } => {
+                let (dx, dy) = (p[0] - center[0], p[1] - center[1]);
+                let r = dx.hypot(dy);
+                let lateral = turn * (radius - r);
+                // arc length of the radial projection, wrapped into [0, 2πR)
+                let a = (dy.atan2(dx) - angle0) * turn;
+                let s = a.rem_euclid(2.0 * PI) * radius;
+                let s = if s <= length {
+                    s
+                } else if s - length < 2.0 * PI * radius - s {
+                    length
+                } else {
+                    0.0
+                };
+                let (q, _) = self.at(s);
+                (lateral, (p[0] - q[0]).hypot(p[1] - q[1]))
+            }
+        }
+    }
+}
+
+/// The leader's path placed in the world and travelled at constant speed from `t = 0`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Trajectory {
+    pub speed: f64,
+    pub pieces: Vec<Piece>,
+}
+
+impl Trajectory {
+    fn locate(&self, t: f64) -> ([f64; 2], [f64; 2]) {
+        let mut s = self.speed * t.max(0.0);
+        for (i, piece) in self.pieces.iter().enumerate() {
+            if s <= piece.length() || i + 1 == self.pieces.len() {
+                return piece.at(s);
+            }
+            s -= piece.length();
+        }
+        unreachable!("a trajectory has at least one piece")
+    }
+
+    /// `p_L(t)`, world frame.
+    pub fn position(&self, t: f64) -> [f64; 2] {
+        self.locate(t).0
+    }
+
+    /// `ṗ_L(t)`, world frame.
+    pub fn velocity(&self, t: f64) -> [f64; 2] {
+        let d = self.locate(t).1;
+        if t < 0.0 {
+            [0.0, 0.0]
+        } else {
+            [self.speed * d[0], self.speed * d[1]]
+        }
+    }
+
+    /// Signed distance of `p` from the path (positive = left of the leader's direction of
+    /// travel), measured to the nearest piece.
+    pub fn lateral_error(&self, p: [f64; 2]) -> f64 {
+        self.pieces
+            .iter()
+            .map(|piece| piece.offset(p))
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .map(|(lateral, _)| lateral)
+            .unwrap_or(0.0)
+    }
+}
+
+/// Impedance gains: stiffness `k` (N/m) and damping `n` (N·s/m), the same in X and Y.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Gains {
+    pub k: f64,
+    pub n: f64,
+}
+
+impl Default for Gains {
+    /// `K_L = 2 N/m`, `N_L = 2 N·s/m`: a 1 m offset with a 0.5 m/s velocity mismatch costs
+    /// 3 N, about 1 % of the body weight (32 kg · 9.81 m/s² ≈ 314 N). The gaits are fragile
+    /// under lateral pull: with `K_L ≥ 8 N/m` a 1–1.5 m lateral offset already makes the phase
+    /// stall within a stride or two, so the leader has to pull gently; the policy only reads
+    /// the direction of the impulse, which does not depend on the gains' scale.
+    fn default() -> Self {
+        Gains { k: 2.0, n: 2.0 }
+    }
+}
+
+/// The leader's pull on the pelvis: `F = K_L (p_L − p_E) + N_L (ṗ_L − ṗ_E)`, horizontal.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LeaderForce {
+    pub path: Trajectory,
+    pub k: f64,
+    pub n: f64,
+}
+
+impl ExternalForce for LeaderForce {
+    fn force(&self, t: f64, pelvis: &Vector3<f64>, pelvis_velocity: &Vector3<f64>) -> [f64; 2] {
+        let p = self.path.position(t);
+        let v = self.path.velocity(t);
+        [
+            self.k * (p[0] - pelvis.x) + self.n * (v[0] - pelvis_velocity.x),
+            self.k * (p[1] - pelvis.y) + self.n * (v[1] - pelvis_velocity.y),
+        ]
+    }
+    fn is_zero(&self) -> bool {
+        self.k == 0.0 && self.n == 0.0
+    }
+}
+
+/// The supervisor's switching rule.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Policy {
+    /// The paper's `σ(k+1) = sign(Φ_k) + 1`, with G1 chosen when `|Φ_k| < dead_band`
+    /// (`dead_band = 0` is the paper's rule: G1 only when `Φ_k` is exactly 0).
+    Paper { dead_band: f64 },
+    /// Always the same primitive (the single-primitive comparison).
+    Single(usize),
+}
+
+impl Policy {
+    pub const PAPER: Policy = Policy::Paper { dead_band: 0.0 };
+
+    /// The next primitive from `Φ_k` (rad, robot frame).
+    pub fn next(&self, phi: f64) -> usize {
+        match *self {
+            Policy::Single(p) => p,
+            Policy::Paper { dead_band } => {
+                if phi.abs() < dead_band || phi == 0.0 {
+                    1
+                } else if phi > 0.0 {
+                    2
+                } else {
+                    0
+                }
+            }
+        }
+    }
+}
+
+/// `Φ = atan2(∫F^Y, ∫F^X)` of a world-frame impulse, expressed in the frame of a robot facing
+/// `heading` (rad): the impulse is rotated by `−heading` first, so that `Φ > 0` means "the
+/// leader pulls to my left" whatever the robot's world heading.
+///
+/// The paper integrates in the global X/Y frame, which is the same thing while the biped faces
+/// +X (its Fig. 5); on a curved path the biped's heading leaves X far behind, and then only the
+/// robot's own frame makes `sign(Φ)` mean "turn towards the pull". [`run`] uses the heading at
+/// the END of the stride (the stance-foot yaw at the pre-impact instant), the heading the next
+/// primitive starts from, so that the turn just made is accounted for.
+///
+/// When the leader walks abreast of the biped at the same speed, the impulse is mostly lateral
+/// (`Φ ≈ ±π/2`), so a dead band on `|Φ|` only matters when the leader is ahead
+/// ([`Scenario::leader_offset`]).
+pub fn phi(impulse_world: [f64; 2], heading: f64) -> f64 {
+    let [fx, fy] = robot_frame(impulse_world, heading);
+    fy.atan2(fx)
+}
+
+/// A world-frame horizontal vector in the frame of a robot facing `heading` (forward, left).
+pub fn robot_frame(v: [f64; 2], heading: f64) -> [f64; 2] {
+    let (s, c) = heading.sin_cos();
+    [c * v[0] + s * v[1], -s * v[0] + c * v[1]]
+}
+
+/// A leader experiment.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Scenario {
+    pub path: LeaderPath,
+    pub gains: Gains,
+    pub policy: Policy,
+    pub strides: usize,
+    pub mode: Mode,
+    /// σ_0, the primitive of the first stride.
+    pub start_gait: usize,
+    /// The pre-impact state at `t = 0` (yaw 0, unmirrored frame, stance foot at the origin).
+    pub z0: [f64; 2],
+    /// Where the leader's path starts relative to the biped's initial pelvis position, in the
+    /// biped's initial heading frame (forward, left), m. Zero in the paper's setting.
+    pub leader_offset: [f64; 2],
+}
+
+impl Scenario {
+    /// The paper's straight-leader setting: start at G1's fixed point, the paper's policy.
+    pub fn new(path: LeaderPath, gaits: &[Gait], strides: usize) -> Self {
+        Scenario {
+            path,
+            gains: Gains::default(),
+            policy: Policy::PAPER,
+            strides,
+            mode: Mode::ZeroDynamics,
+            start_gait: 1,
+            z0: gaits[1].fixed_point,
+            leader_offset: [0.0, 0.0],
+        }
+    }
+}
+
+/// What happened along one stride.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StrideRecord {
+    /// σ_k.
+    pub gait: usize,
+    /// z_k, the pre-impact state the stride starts from.
+    pub z: [f64; 2],
+    /// t_k, absolute start time.
+    pub t: f64,
+    /// World heading at the start and at the end of the stride (rad, unwrapped from 0 at t = 0).
+    pub heading: f64,
+    pub heading_end: f64,
+    /// `∫F dt` over the stride (N·s), world frame and the robot's end-of-stride heading frame.
+    pub impulse_world: [f64; 2],
+    pub impulse_robot: [f64; 2],
+    /// Φ_k (rad), from `impulse_robot`.
+    pub phi: f64,
+    pub duration: f64,
+    /// Largest |F| along the stride (N).
+    pub peak_force: f64,
+}
+
+/// A recorded point of the pelvis path with the leader at the same time.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PathPoint {
+    pub t: f64,
+    pub stride: usize,
+    pub pelvis: [f64; 2],
+    pub leader: [f64; 2],
+    pub force: [f64; 2],
+}
+
+/// The result of a scenario.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LeaderRun {
+    pub strides: Vec<StrideRecord>,
+    /// z after the last stride.
+    pub z_final: [f64; 2],
+    pub path: Vec<PathPoint>,
+    /// Stance-foot positions (world), one per step.
+    pub feet: Vec<[f64; 2]>,
+    /// The leader's path as anchored in the world.
+    pub trajectory: Trajectory,
+    pub peak_force: f64,
+    /// |p_L − p_E| at the end and its maximum along the run (m).
+    pub final_distance: f64,
+    pub max_distance: f64,
+    /// Signed distance of the pelvis from the leader's path at the end (positive = left) and
+    /// the largest |·| along the run (m).
+    pub final_lateral_error: f64,
+    pub max_lateral_error: f64,
+    /// Lateral error at the end of each stride (m).
+    pub lateral_errors: Vec<f64>,
+}
+
+impl LeaderRun {
+    /// σ_0 … σ_{N−1}.
+    pub fn signal(&self) -> Vec<usize> {
+        self.strides.iter().map(|s| s.gait).collect()
+    }
+
+    /// z_0 … z_N.
+    pub fn states(&self) -> Vec<[f64; 2]> {
+        self.strides
+            .iter()
+            .map(|s| s.z)
+            .chain(std::iter::once(self.z_final))
+            .collect()
+    }
+
+    pub fn switch_count(&self) -> usize {
+        switches(&self.signal()).into_iter().filter(|&s| s).count()
+    }
+
+    /// Total heading change (rad).
+    pub fn heading_change(&self) -> f64 {
+        match (self.strides.first(), self.strides.last()) {
+            (Some(a), Some(b)) => b.heading_end - a.heading,
+            _ => 0.0,
+        }
+    }
+}
+
+fn world_heading(pre: &PreImpact, frame: &Frame) -> f64 {
+    if frame.mirrored { -pre.q[0] } else { pre.q[0] }
+}
+
+/// The pelvis position (world) of a pre-impact state.
+pub fn pelvis_position(biped: &Biped, pre: &PreImpact, frame: &Frame) -> Vector3<f64> {
+    let mut ws = Workspace::<f64>::new(&biped.model);
+    let local = biped.body_point(&pre.q, biped.torso, &biped.pelvis, &mut ws);
+    frame.to_world(&(local + frame.foot))
+}
+
+/// Walks the scenario stride by stride: the force acts continuously in absolute time, the
+/// policy picks σ(k+1) from Φ_k at the end of stride k. Deterministic. A fall ends the run.
+pub fn run(biped: &Biped, gaits: &[Gait], scenario: &Scenario) -> Result<LeaderRun, Fell> {
+    match run_partial(biped, gaits, scenario) {
+        (r, None) => Ok(r),
+        (_, Some((_, fell))) => Err(fell),
+    }
+}
+
+/// As [`run`], but a fall returns the strides completed before it, with the index of the
+/// stride that fell.
+pub fn run_partial(
+    biped: &Biped,
+    gaits: &[Gait],
+    scenario: &Scenario,
+) -> (LeaderRun, Option<(usize, Fell)>) {
+    assert!(
+        scenario.start_gait < gaits.len(),
+        "start gait {} out of range",
+        scenario.start_gait
+    );
+    let opts = StepOptions {
+        mode: scenario.mode,
+        record: true,
+        ..StepOptions::default()
+    };
+    let mut pre = gaits[scenario.start_gait]
+        .steps
+        .pre_impact(scenario.z0, 0.0);
+    let mut frame = Frame {
+        mirrored: false,
+        foot: Vector3::zeros(),
+        t0: 0.0,
+    };
+    let psi0 = world_heading(&pre, &frame);
+    let p0 = pelvis_position(biped, &pre, &frame);
+    let off = scenario.leader_offset;
+    let (s0, c0) = psi0.sin_cos();
+    let origin = [
+        p0.x + c0 * off[0] - s0 * off[1],
+        p0.y + s0 * off[0] + c0 * off[1],
+    ];
+    let trajectory = scenario.path.anchored(origin, psi0);
+    let force = LeaderForce {
+        path: trajectory.clone(),
+        k: scenario.gains.k,
+        n: scenario.gains.n,
+    };
+    let mut strides = Vec::with_capacity(scenario.strides);
+    let mut path = Vec::new();
+    let mut feet = Vec::new();
+    let mut lateral_errors = Vec::new();
+    let mut sigma = scenario.start_gait;
+    let mut z = scenario.z0;
+    let mut failure = None;
+    // The stance-foot yaw is an Euler angle in (−π, π]; the heading is tracked unwrapped.
+    let mut heading = psi0;
+    for k in 0..scenario.strides {
+        let Some(gait) = gaits.get(sigma) else {
+            failure = Some((k, Fell::Dynamics(format!("the policy chose gait {sigma}"))));
+            break;
+        };
+        let t = frame.t0;
+        let out: StrideOutcome = match stride_from(biped, &gait.steps, &pre, &frame, &force, &opts)
+        {
+            Ok(o) => o,
+            Err(e) => {
+                failure = Some((k, e));
+                break;
+            }
+        };
+        let mut impulse = [0.0; 2];
+        let mut peak: f64 = 0.0;
+        for step in &out.steps {
+            if let Some(first) = step.samples.first() {
+                feet.push([first.stance_foot.x, first.stance_foot.y]);
+            }
+            for w in step.samples.windows(2) {
+                let dt = w[1].t - w[0].t;
+                impulse[0] += 0.5 * dt * (w[0].force.x + w[1].force.x);
+                impulse[1] += 0.5 * dt * (w[0].force.y + w[1].force.y);
+            }
+            for s in &step.samples {
+                peak = peak.max(s.force.x.hypot(s.force.y));
+                path.push(PathPoint {
+                    t: s.t,
+                    stride: k,
+                    pelvis: [s.pelvis.x, s.pelvis.y],
+                    leader: trajectory.position(s.t),
+                    force: [s.force.x, s.force.y],
+                });
+            }
+        }
+        let (next_pre, next_frame) = out.end;
+        let turn = world_heading(&next_pre, &next_frame) - world_heading(&pre, &frame);
+        let heading_end = heading + (turn + PI).rem_euclid(2.0 * PI) - PI;
+        let impulse_robot = robot_frame(impulse, heading_end);
+        let phi_k = impulse_robot[1].atan2(impulse_robot[0]);
+        strides.push(StrideRecord {
+            gait: sigma,
+            z,
+            t,
+            heading,
+            heading_end,
+            impulse_world: impulse,
+            impulse_robot,
+            phi: phi_k,
+            duration: out.duration,
+            peak_force: peak,
+        });
+        let pe = pelvis_position(biped, &next_pre, &next_frame);
+        lateral_errors.push(trajectory.lateral_error([pe.x, pe.y]));
+        sigma = scenario.policy.next(phi_k);
+        heading = heading_end;
+        z = out.z;
+        pre = next_pre;
+        frame = next_frame;
+    }
+    let peak_force = strides.iter().map(|s| s.peak_force).fold(0.0, f64::max);
+    let dist = |p: &PathPoint| (p.leader[0] - p.pelvis[0]).hypot(p.leader[1] - p.pelvis[1]);
+    let max_distance = path.iter().map(dist).fold(0.0, f64::max);
+    let final_distance = path.last().map(dist).unwrap_or(0.0);
+    let max_lateral_error = path
+        .iter()
+        .map(|p| trajectory.lateral_error(p.pelvis).abs())
+        .fold(0.0, f64::max);
+    let final_lateral_error = path
+        .last()
+        .map(|p| trajectory.lateral_error(p.pelvis))
+        .unwrap_or(0.0);
+    let run = LeaderRun {
+        strides,
+        z_final: z,
+        path,
+        feet,
+        trajectory,
+        peak_force,
+        final_distance,
+        max_distance,
+        final_lateral_error,
+        max_lateral_error,
+        lateral_errors,
+    };
+    (run, failure)
+}
+
+/// A basin estimate `B = {z : (z − c)ᵀ P (z − c) ≤ level}` (P row-major, symmetric).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Ellipse {
+    pub center: [f64; 2],
+    pub p: [[f64; 2]; 2],
+    pub level: f64,
+}
+
+impl Ellipse {
+    /// `V(z) = (z − c)ᵀ P (z − c)`.
+    pub fn value(&self, z: [f64; 2]) -> f64 {
+        let d = [z[0] - self.center[0], z[1] - self.center[1]];
+        let p = &self.p;
+        d[0] * (p[0][0] * d[0] + p[0][1] * d[1]) + d[1] * (p[1][0] * d[0] + p[1][1] * d[1])
+    }
+}
+
+/// A run confronted with the certificate's inputs.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunCheck {
+    /// The switching signal σ_0 … σ_{N−1} satisfies ADT(N0, Na).
+    pub admissible: bool,
+    pub switches: usize,
+    /// `max_k max_p V_p(z_k)/c_p` over z_0 … z_N (≤ 1: every state in `∩_p B_p`).
+    pub worst_ratio: f64,
+    /// Where the worst ratio occurs: state index k and basin index p.
+    pub worst_state: usize,
+    pub worst_basin: usize,
+}
+
+impl RunCheck {
+    pub fn inside(&self) -> bool {
+        self.worst_ratio <= 1.0
+    }
+}
+
+/// Checks a signal against ADT(n0, na_num/na_den) (switch s_k = σ_k ≠ σ_{k−1}).
+pub fn signal_admissible(signal: &[usize], n0: u32, na_num: u32, na_den: u32) -> bool {
+    admissible(&switches(signal), n0, na_num, na_den)
+}
+
+/// Whether the run's switching signal is admissible and how deep its states sit in the
+/// basins: the worst `V_p(z_k)/c_p` over all states and basins.
+pub fn check_run(
+    run: &LeaderRun,
+    basins: &[Ellipse],
+    n0: u32,
+    na_num: u32,
+    na_den: u32,
+) -> RunCheck {
+    let signal = run.signal();
+    let s = switches(&signal);
+    let mut worst = (f64::NEG_INFINITY, 0, 0);
+    for (k, z) in run.states().into_iter().enumerate() {
+        for (p, e) in basins.iter().enumerate() {
+            let r = e.value(z) / e.level;
+            let r = if r.is_nan() { f64::INFINITY } else { r };
+            if r > worst.0 {
+                worst = (r, k, p);
+            }
+        }
+    }
+    RunCheck {
+        admissible: admissible(&s, n0, na_num, na_den),
+        switches: s.iter().filter(|&&x| x).count(),
+        worst_ratio: worst.0,
+        worst_state: worst.1,
+        worst_basin: worst.2,
+    }
+}
+
+const RUN_COLORS: [&str; 6] = [
+    "#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b",
+];
+/// Colours of G0, G1, G2 (as in the basin figure: red, green, blue).
+const GAIT_COLORS: [&str; 3] = ["#d62728", "#2ca02c", "#1f77b4"];
+
+fn escape(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}
+
+fn tick_label(v: f64) -> String {
+    let t = format!("{v:.1}");
+    if t == "-0.0" { "0.0".into() } else { t }
+}
+
+/// Screen points `x,y`, dropping those within half a pixel of the last one kept.
+fn thin(points: impl Iterator<Item = (f64, f64)>) -> Vec<String> {
+    let mut last = (f64::NAN, f64::NAN);
+    let mut out = Vec::new();
+    for (x, y) in points {
+        let gap = (x - last.0).hypot(y - last.1);
+        if gap.is_nan() || gap >= 0.5 {
+            out.push(format!("{x:.1},{y:.1}"));
+            last = (x, y);
+        }
+    }
+    out
+}
+
+/// Top view (X right, Y up, equal scales): the leader's path dashed, each run's pelvis path
+/// as one polyline in its own colour, stance feet as small squares, the start of each stride
+/// as a dot coloured by the active gait (G0 red, G1 green, G2 blue), and a legend.
+pub fn path_svg(runs: &[(&str, &LeaderRun)], title: &str) -> String {
+    let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+    let mut grow = |p: [f64; 2]| {
+        x0 = x0.min(p[0]);
+        x1 = x1.max(p[0]);
+        y0 = y0.min(p[1]);
+        y1 = y1.max(p[1]);
+    };
+    for (_, r) in runs {
+        for p in &r.path {
+            grow(p.pelvis);
+            grow(p.leader);
+        }
+        for f in &r.feet {
+            grow(*f);
+        }
+    }
+    if x0 > x1 {
+        (x0, x1, y0, y1) = (-1.0, 1.0, -1.0, 1.0);
+    }
+    let span = (x1 - x0).max(y1 - y0).max(0.5);
+    let pad = 0.06 * span;
+    let (x0, x1, y0, y1) = (x0 - pad, x1 + pad, y0 - pad, y1 + pad);
+    let (pw, m) = (720.0_f64, 60.0_f64);
+    let scale = (pw - 2.0 * m) / (x1 - x0).max(y1 - y0);
+    let w = 2.0 * m + scale * (x1 - x0);
+    let h = 2.0 * m + scale * (y1 - y0) + 20.0 * runs.len() as f64 + 10.0;
+    let plot_bottom = m + scale * (y1 - y0);
+    let sx = |x: f64| m + (x - x0) * scale;
+    let sy = |y: f64| plot_bottom - (y - y0) * scale;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w:.0}" height="{h:.0}" viewBox="0 0 {w:.0} {h:.0}" font-family="sans-serif" font-size="13">"#
+    );
+    let _ = writeln!(s, r#"<rect width="100%" height="100%" fill="white"/>"#);
+    let _ = writeln!(
+        s,
+        r#"<text x="{:.1}" y="24" text-anchor="middle" font-size="15">{}</text>"#,
+        w / 2.0,
+        escape(title)
+    );
+    let _ = writeln!(
+        s,
+        r#"<rect x="{m}" y="{m}" width="{:.1}" height="{:.1}" fill="none" stroke="black"/>"#,
+        scale * (x1 - x0),
+        scale * (y1 - y0)
+    );
+    // Grid ticks every `tick` metres.
+    let tick = [0.1, 0.2, 0.5, 1.0, 2.0, 5.0]
+        .into_iter()
+        .find(|t| (x1 - x0).max(y1 - y0) / t <= 12.0)
+        .unwrap_or(10.0);
+    let mut gx = (x0 / tick).ceil() * tick;
+    while gx <= x1 {
+        let _ = writeln!(
+            s,
+            r##"<line x1="{0:.1}" y1="{1:.1}" x2="{0:.1}" y2="{2:.1}" stroke="#dddddd"/><text x="{0:.1}" y="{3:.1}" text-anchor="middle">{4}</text>"##,
+            sx(gx),
+            m,
+            plot_bottom,
+            plot_bottom + 16.0,
+            tick_label(gx)
+        );
+        gx += tick;
+    }
+    let mut gy = (y0 / tick).ceil() * tick;
+    while gy <= y1 {
+        let _ = writeln!(
+            s,
+            r##"<line x1="{0:.1}" y1="{1:.1}" x2="{2:.1}" y2="{1:.1}" stroke="#dddddd"/><text x="{3:.1}" y="{4:.1}" text-anchor="end">{5}</text>"##,
+            m,
+            sy(gy),
+            m + scale * (x1 - x0),
+            m - 6.0,
+            sy(gy) + 4.0,
+            tick_label(gy)
+        );
+        gy += tick;
+    }
+    // Leader's path (of the longest run; all runs of one figure share it), dashed.
+    if let Some((_, r)) = runs.iter().max_by_key(|(_, r)| r.path.len()) {
+        let pts = thin(r.path.iter().map(|p| (sx(p.leader[0]), sy(p.leader[1]))));
+        let _ = writeln!(
+            s,
+            r#"<path d="M{}" fill="none" stroke="black" stroke-width="1.5" stroke-dasharray="8,5"/>"#,
+            pts.join(" L")
+        );
+    }
+    for (i, (name, r)) in runs.iter().enumerate() {
+        let c = RUN_COLORS[i % RUN_COLORS.len()];
+        let pts = thin(r.path.iter().map(|p| (sx(p.pelvis[0]), sy(p.pelvis[1]))));
+        let _ = writeln!(
+            s,
+            r#"<polyline points="{}" fill="none" stroke="{c}" stroke-width="2"/>"#,
+            pts.join(" ")
+        );
+        for f in &r.feet {
+            let _ = writeln!(
+                s,
+                r#"<rect x="{:.1}" y="{:.1}" width="4" height="4" fill="{c}" fill-opacity="0.6"/>"#,
+                sx(f[0]) - 2.0,
+                sy(f[1]) - 2.0
+            );
+        }
+        let mut k = usize::MAX;
+        for p in &r.path {
+            if p.stride != k {
+                k = p.stride;
+                let g = r.strides[k].gait;
+                let _ = writeln!(
+                    s,
+                    r#"<circle cx="{:.1}" cy="{:.1}" r="3" fill="{}"/>"#,
+                    sx(p.pelvis[0]),
+                    sy(p.pelvis[1]),
+                    GAIT_COLORS[g % GAIT_COLORS.len()]
+                );
+            }
+        }
+        let ly = plot_bottom + 36.0 + 20.0 * i as f64;
+        let _ = writeln!(
+            s,
+            r#"<line x1="{m}" y1="{ly:.1}" x2="{:.1}" y2="{ly:.1}" stroke="{c}" stroke-width="3"/><text x="{:.1}" y="{:.1}">{} (pelvis; final lateral error {:+.3} m, peak force {:.1} N)</text>"#,
+            m + 24.0,
+            m + 30.0,
+            ly + 4.0,
+            escape(name),
+            r.final_lateral_error,
+            r.peak_force
+        );
+    }
+    let ly = plot_bottom + 44.0 + 20.0 * runs.len() as f64;
+    let _ = writeln!(
+        s,
+        r#"<text x="{:.1}" y="{:.1}" text-anchor="end">dashed: leader; dots: stride start (G0 red, G1 green, G2 blue); X forward, Y left (m)</text>"#,
+        w - 10.0,
+        ly - 4.0
+    );
+    s.push_str("</svg>\n");
+    s
+}
+
+/// The switching signal σ_k against the stride index k, as a step plot.
+pub fn signal_svg(run: &LeaderRun, title: &str) -> String {
+    let sig = run.signal();
+    let n = sig.len().max(1) as f64;
+    let (w, h, m) = (640.0_f64, 260.0_f64, 50.0_f64);
+    let sx = |k: f64| m + k / n * (w - 2.0 * m);
+    let sy = |g: f64| h - m - g / 2.0 * (h - 2.0 * m);
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" viewBox="0 0 {w} {h}" font-family="sans-serif" font-size="13">"#
+    );
+    let _ = writeln!(s, r#"<rect width="100%" height="100%" fill="white"/>"#);
+    let _ = writeln!(
+        s,
+        r#"<text x="{}" y="22" text-anchor="middle" font-size="15">{}</text>"#,
+        w / 2.0,
+        escape(title)
+    );
+    let mut pts = Vec::new();
+    for (k, &g) in sig.iter().enumerate() {
+        pts.push(format!("{:.1},{:.1}", sx(k as f64), sy(g as f64)));
+        pts.push(format!("{:.1},{:.1}", sx(k as f64 + 1.0), sy(g as f64)));
+    }
+    let _ = writeln!(
+        s,
+        r##"<polyline points="{}" fill="none" stroke="#1f77b4" stroke-width="2"/>"##,
+        pts.join(" ")
+    );
+    let _ = writeln!(
+        s,
+        r#"<rect x="{m}" y="{m}" width="{}" height="{}" fill="none" stroke="black"/>"#,
+        w - 2.0 * m,
+        h - 2.0 * m
+    );
+    for g in 0..3 {
+        let _ = writeln!(
+            s,
+            r#"<text x="{:.1}" y="{:.1}" text-anchor="end">G{g}</text>"#,
+            m - 6.0,
+            sy(g as f64) + 4.0
+        );
+    }
+    let step = (sig.len() / 10).max(1);
+    for k in (0..=sig.len()).step_by(step) {
+        let _ = writeln!(
+            s,
+            r#"<text x="{:.1}" y="{:.1}" text-anchor="middle">{k}</text>"#,
+            sx(k as f64),
+            h - m + 16.0
+        );
+    }
+    let _ = writeln!(
+        s,
+        r#"<text x="{}" y="{}" text-anchor="middle">stride k ({} switches)</text>"#,
+        w / 2.0,
+        h - 12.0,
+        run.switch_count()
+    );
+    s.push_str("</svg>\n");
+    s
+}
