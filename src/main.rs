@@ -114,8 +114,8 @@ struct BipedModelArgs {
 
 #[derive(clap::Args)]
 struct CertifyArgs {
-    /// The primitive library (TOML). Default: models/demo-three-gaits.toml (the built-in
-    /// biped library is not available yet).
+    /// The primitive library (TOML). Default: the built-in biped library (its three gaits'
+    /// stride maps sampled, fitted and certified; samples cached on disk).
     #[arg(long)]
     library: Option<PathBuf>,
     /// Where to write the signed certificate; its public key goes beside it (cert.pub).
@@ -154,6 +154,10 @@ struct SimulateArgs {
     /// Write a figure like the paper's Fig. 4 (2-D states).
     #[arg(long)]
     svg: Option<PathBuf>,
+    /// For a biped certificate: integrate the 18-state full-order closed loop instead of the
+    /// zero dynamics.
+    #[arg(long)]
+    full_order: bool,
 }
 
 #[derive(clap::Args)]
@@ -318,25 +322,34 @@ fn f(x: &BigRational) -> f64 {
 
 fn certify(args: CertifyArgs) -> Result<()> {
     use safeswitch::cert::envelope::{generate_key, read_signing_key, seal};
-    let library = match &args.library {
-        Some(l) => l.clone(),
-        None => {
-            let demo = PathBuf::from("models/demo-three-gaits.toml");
-            println!(
-                "note: no --library given; certifying the demo library {} (the built-in biped library is not available yet)",
-                demo.display()
-            );
-            demo
-        }
-    };
-    let lib = safeswitch::library::load(&library)?;
     // Read the key before the (longer) computation, so a bad key fails fast.
     let (key, ephemeral) = match &args.key {
         Some(k) => (read_signing_key(k)?, false),
         None => (generate_key(), true),
     };
+    let (lib, biped_lib) = match &args.library {
+        Some(l) => (safeswitch::library::load(l)?, None),
+        None => {
+            println!(
+                "no --library given: certifying the built-in biped library (models/biped3d.urdf, \
+                 models/biped3d-gaits.toml); sample cache {}",
+                safeswitch::fit::Cache::default_dir().display()
+            );
+            let b = build_biped_library()?;
+            (b.library.clone(), Some(b))
+        }
+    };
     let c = safeswitch::certify::certify_library(&lib)?;
-    let body = safeswitch::cert::body::body(&lib, &c);
+    let delta_f = safeswitch::rational::to_f64(&c.claims.delta);
+    let body = match &biped_lib {
+        None => safeswitch::cert::body::body(&lib, &c),
+        Some(b) => safeswitch::cert::body::body_with(
+            &lib,
+            &c,
+            "fitted restricted Poincaré maps of the built-in 3D biped",
+            b.evidence_json(delta_f),
+        ),
+    };
     let envelope = seal(&body, &key).context("cannot canonicalise the certificate body")?;
     let public = key.verifying_key().to_bytes();
     // Check what is about to be written exactly as `verify` will.
@@ -413,6 +426,41 @@ fn certify(args: CertifyArgs) -> Result<()> {
         "δ  = {:.6e}   (disturbance margin, |d| ≤ δ in z)",
         f(&k.delta)
     );
+    if let Some(b) = &biped_lib {
+        println!();
+        println!(
+            "{:<6} {:>7} {:>9} {:>6} {:>12} {:>12} {:>14}",
+            "gait", "degree", "samples", "fell", "held-out", "e_p", "S [rad/(N·s²)]"
+        );
+        for e in &b.evidence {
+            println!(
+                "{:<6} {:>7} {:>9} {:>6} {:>12.3e} {:>12.3e} {:>14.4e}",
+                e.name,
+                e.fit.degree,
+                e.fit.train_samples + e.fit.heldout_samples,
+                e.fit.fell,
+                e.fit.heldout_max_residual,
+                e.fit.residual_bound,
+                e.force_sensitivity
+            );
+        }
+        let m = b.margins(delta_f);
+        println!(
+            "fit residual (empirical) max e_p = {:.3e} = {:.1}% of δ",
+            m.residual_bound,
+            100.0 * m.residual_share
+        );
+        if m.max_integrated_force > 0.0 {
+            println!(
+                "stride-integrated leader force still inside δ: |∫F dt| ≤ {:.3e} N·s (empirical)",
+                m.max_integrated_force
+            );
+        } else {
+            println!(
+                "the fit residual alone exceeds δ: the certificate holds for the fitted maps; for the true maps only as evidence"
+            );
+        }
+    }
     println!();
     println!("wrote {} and {}", args.out.display(), pub_path.display());
     if ephemeral {
@@ -480,7 +528,23 @@ fn simulate(args: SimulateArgs) -> Result<()> {
         }
     };
     let v = verify_file(&args.cert, args.pubkey.as_deref())?;
-    let sys = sim::System::new(&v.certificate, &v.claims);
+    let mut sys = sim::System::new(&v.certificate, &v.claims);
+    let is_biped = v.info.model["kind"]
+        .as_str()
+        .is_some_and(|k| k.contains("biped"));
+    if is_biped {
+        sys = sys.with_truths(biped_truths(&v, args.full_order)?);
+        println!(
+            "biped certificate: strides run on the TRUE stride maps ({}), not on the certified fits",
+            if args.full_order {
+                "18-state full-order closed loop"
+            } else {
+                "zero dynamics"
+            }
+        );
+    } else if args.full_order {
+        bail!("--full-order applies to biped certificates only");
+    }
     let settings = BatchSettings {
         runs: args.runs,
         strides: args.strides,
@@ -663,6 +727,78 @@ fn load_biped(
     };
     let (posture, gaits) = file.gaits(&biped)?;
     Ok((biped, posture, gaits))
+}
+
+/// The true stride maps of a biped certificate's primitives (the built-in robot and gaits,
+/// which must be the ones the certificate was made from).
+fn biped_truths(
+    v: &kernel::verify::Verified,
+    full_order: bool,
+) -> Result<Vec<safeswitch::sim::Truth>> {
+    use safeswitch::biped::library::{BipedLibrarySettings, model_hash};
+    use safeswitch::biped::{Biped, GaitFile, Mode, StepOptions};
+    let file = GaitFile::builtin();
+    let want = model_hash(&file, &BipedLibrarySettings::default());
+    let have = v.info.model["sha256"].as_str().unwrap_or("");
+    if have != want {
+        bail!(
+            "the certificate was made from a different biped model or gait file (model sha256 {have}, \
+             built-in {want}); its true maps are not available here"
+        );
+    }
+    let biped = std::sync::Arc::new(Biped::builtin());
+    let (_, gaits) = file.gaits(&biped)?;
+    let options = StepOptions {
+        mode: if full_order {
+            Mode::FullOrder
+        } else {
+            Mode::ZeroDynamics
+        },
+        ..StepOptions::default()
+    };
+    v.certificate
+        .names
+        .iter()
+        .map(|name| {
+            let gait = gaits.iter().find(|g| &g.name == name).with_context(|| {
+                format!("the certificate's primitive `{name}` is not a built-in gait")
+            })?;
+            Ok(safeswitch::sim::Truth(std::sync::Arc::new(
+                safeswitch::primitive::BipedGait {
+                    biped: biped.clone(),
+                    gait: gait.clone(),
+                    options: options.clone(),
+                },
+            )))
+        })
+        .collect()
+}
+
+/// The built-in biped library: sample (cached), fit, and assemble the primitives.
+fn build_biped_library() -> Result<safeswitch::biped::library::BipedLibrary> {
+    use safeswitch::biped::library::{BipedLibrarySettings, build};
+    use safeswitch::biped::{Biped, GaitFile};
+    let biped = Biped::builtin();
+    let file = GaitFile::builtin();
+    let (_, gaits) = file.gaits(&biped)?;
+    let cache = safeswitch::fit::Cache::new(safeswitch::fit::Cache::default_dir());
+    let t = std::time::Instant::now();
+    let lib = build(
+        &biped,
+        &file,
+        &gaits,
+        &BipedLibrarySettings::default(),
+        Some(&cache),
+    )
+    .map_err(anyhow::Error::msg)?;
+    let hits = lib.evidence.iter().filter(|e| e.samples_from_cache).count();
+    println!(
+        "sampled and fitted {} gaits in {:.1} s ({} from the cache)",
+        lib.evidence.len(),
+        t.elapsed().as_secs_f64(),
+        hits
+    );
+    Ok(lib)
 }
 
 fn biped(cmd: BipedCommand) -> Result<()> {

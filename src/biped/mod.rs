@@ -13,6 +13,7 @@ pub mod design;
 pub mod dynamics;
 pub mod gait;
 pub mod leader;
+pub mod library;
 pub mod model;
 pub mod report;
 pub mod stride;

@@ -1,0 +1,159 @@
+//! The built-in biped library: sampled, fitted, shifted to exact rational fixed points,
+//! certified; the fits stand for the true maps as well as their evidence says; the cache
+//! reproduces the samples.
+
+use num_rational::BigRational;
+use safeswitch::biped::library::{BipedLibrary, BipedLibrarySettings, build};
+use safeswitch::biped::{Biped, GaitFile, StepOptions};
+use safeswitch::fit::Cache;
+use safeswitch::rational::to_f64;
+use std::sync::OnceLock;
+
+fn cache_dir() -> std::path::PathBuf {
+    std::env::temp_dir().join(format!("safeswitch-biped-cache-{}", std::process::id()))
+}
+
+fn built() -> &'static (Biped, GaitFile, BipedLibrary) {
+    static LIB: OnceLock<(Biped, GaitFile, BipedLibrary)> = OnceLock::new();
+    LIB.get_or_init(|| {
+        let biped = Biped::builtin();
+        let file = GaitFile::builtin();
+        let (_, gaits) = file.gaits(&biped).unwrap();
+        let cache = Cache::new(cache_dir());
+        let lib = build(
+            &biped,
+            &file,
+            &gaits,
+            &BipedLibrarySettings::default(),
+            Some(&cache),
+        )
+        .expect("the built-in library builds");
+        (biped, file, lib)
+    })
+}
+
+#[test]
+fn fixed_points_are_exact_fixed_points_of_the_fitted_maps() {
+    let (_, _, lib) = built();
+    assert_eq!(lib.library.primitives.len(), 3);
+    for p in &lib.library.primitives {
+        for (i, m) in p.map.iter().enumerate() {
+            let v: BigRational = m.eval(&p.fixed_point);
+            assert_eq!(v, p.fixed_point[i], "{}: ρ̂(z*) ≠ z* exactly", p.name);
+        }
+        assert!(p.within_box.is_some());
+    }
+    for e in &lib.evidence {
+        assert!(e.fit.residual_bound >= e.fit.heldout_max_residual);
+        assert!(e.fit.fell == 0);
+        assert!(e.force_sensitivity > 0.0 && e.force_sensitivity.is_finite());
+        // the rational fixed point is the Newton one to 1e-12
+        let p = lib
+            .library
+            .primitives
+            .iter()
+            .find(|p| p.name == e.name)
+            .unwrap();
+        for i in 0..2 {
+            assert!((to_f64(&p.fixed_point[i]) - e.fixed_point_float[i]).abs() < 2e-12);
+        }
+    }
+}
+
+#[test]
+fn the_fits_stay_within_their_residual_bound_at_fresh_points() {
+    let (biped, file, lib) = built();
+    let (_, gaits) = file.gaits(biped).unwrap();
+    let opts = StepOptions::default();
+    for (p, e) in lib.library.primitives.iter().zip(&lib.evidence) {
+        let gait = gaits.iter().find(|g| g.name == p.name).unwrap();
+        let w = e.region.half_width;
+        let c = e.region.center;
+        // points off the sampling grid (irrational fractions of the box)
+        let mut worst = 0.0f64;
+        for k in 0..12 {
+            let a = (k as f64 * 0.618_033_988_7).fract() * 2.0 - 1.0;
+            let b = (k as f64 * 0.414_213_562_3 + 0.1).fract() * 2.0 - 1.0;
+            let z = [c[0] + 0.95 * a * w[0], c[1] + 0.95 * b * w[1]];
+            let truth = safeswitch::biped::gait::rho(biped, &gait.steps, z, &opts).unwrap();
+            let zq: Vec<BigRational> = z
+                .iter()
+                .map(|&x| safeswitch::rational::exact_from_f64(x).unwrap())
+                .collect();
+            let fit: Vec<f64> = p.map.iter().map(|m| to_f64(&m.eval(&zq))).collect();
+            worst = worst.max((fit[0] - truth[0]).hypot(fit[1] - truth[1]));
+        }
+        assert!(
+            worst <= e.fit.residual_bound,
+            "{}: residual {worst:.3e} above the evidence bound {:.3e}",
+            p.name,
+            e.fit.residual_bound
+        );
+    }
+}
+
+#[test]
+fn the_library_certifies_and_the_cache_reproduces_it() {
+    let (biped, file, lib) = built();
+    let c = safeswitch::certify::certify_library(&lib.library).expect("certifies");
+    assert!(c.claims.n0 >= 1, "N̄0 = {}", c.claims.n0);
+    let body = safeswitch::cert::body::body_with(
+        &lib.library,
+        &c,
+        "fitted restricted Poincaré maps of the built-in 3D biped",
+        lib.evidence_json(to_f64(&c.claims.delta)),
+    );
+    assert!(
+        body["evidence"]["note"]
+            .as_str()
+            .unwrap()
+            .starts_with("EMPIRICAL")
+    );
+    // a second build hits the cache and gives the same library
+    let (_, gaits) = file.gaits(biped).unwrap();
+    let cache = Cache::new(cache_dir());
+    let again = build(
+        biped,
+        file,
+        &gaits,
+        &BipedLibrarySettings::default(),
+        Some(&cache),
+    )
+    .unwrap();
+    assert!(again.evidence.iter().all(|e| e.samples_from_cache));
+    assert_eq!(again.library, lib.library);
+    // a corrupted (truncated) cache file is ignored and recomputed, not trusted
+    for entry in std::fs::read_dir(cache_dir()).unwrap() {
+        let path = entry.unwrap().path();
+        let text = std::fs::read(&path).unwrap();
+        std::fs::write(&path, &text[..text.len() / 2]).unwrap();
+    }
+    let fresh = build(
+        biped,
+        file,
+        &gaits,
+        &BipedLibrarySettings::default(),
+        Some(&cache),
+    )
+    .unwrap();
+    assert_eq!(
+        fresh.library, lib.library,
+        "a corrupted cache changed the library"
+    );
+}
+
+#[test]
+fn a_box_with_falls_is_refused() {
+    let (biped, file, _) = built();
+    let (_, gaits) = file.gaits(biped).unwrap();
+    let settings = BipedLibrarySettings {
+        half_width: [0.3, 0.9],
+        per_axis: 5,
+        ..BipedLibrarySettings::default()
+    };
+    let r = build(biped, file, &gaits[..1], &settings, None);
+    let msg = r
+        .err()
+        .expect("a box reaching down to standstill must be refused");
+    assert!(msg.contains("fell"), "{msg}");
+}
