@@ -192,12 +192,14 @@ impl StepContext<'_> {
         buf.qd.copy_from_slice(&qd);
         let (force, tau_ext) = self.external(buf, t);
         let m = &self.biped.model;
-        rbd::mass_matrix(m, &buf.q, &mut buf.ws, &mut buf.d);
-        buf.acc.fill(0.0);
-        for a in 0..NA {
-            buf.acc[2 + a] = cv.ddh[a] * x[3] * x[3];
+        // one kinematics pass for D and the bias; RNEA(q, q̇, c) = D c + bias
+        rbd::mass_matrix_and_bias(m, &buf.q, &buf.qd, &mut buf.ws, &mut buf.d, &mut buf.tau);
+        let w2 = x[3] * x[3];
+        for r in 0..2 {
+            buf.tau[r] += (0..NA)
+                .map(|a| buf.d[(r, 2 + a)] * cv.ddh[a] * w2)
+                .sum::<f64>();
         }
-        rbd::rnea(m, &buf.q, &buf.qd, &buf.acc, &mut buf.ws, &mut buf.tau);
         let d = &buf.d;
         let col2 = |r: usize| d[(r, 1)] + (0..NA).map(|a| d[(r, 2 + a)] * cv.dh[a]).sum::<f64>();
         let (a11, a12, a21, a22) = (d[(0, 0)], col2(0), d[(1, 0)], col2(1));
@@ -237,8 +239,7 @@ impl StepContext<'_> {
         buf.qd.copy_from_slice(&qd);
         let (force, tau_ext) = self.external(buf, t);
         let m = &self.biped.model;
-        rbd::mass_matrix(m, &buf.q, &mut buf.ws, &mut buf.d);
-        rbd::bias(m, &buf.q, &buf.qd, &mut buf.ws, &mut buf.tau);
+        rbd::mass_matrix_and_bias(m, &buf.q, &buf.qd, &mut buf.ws, &mut buf.d, &mut buf.tau);
         let mut a = SMatrix::<f64, 16, 16>::zeros();
         let mut rhs = SVector::<f64, 16>::zeros();
         for i in 0..9 {

@@ -69,8 +69,8 @@ impl Default for StepOptions {
     fn default() -> Self {
         StepOptions {
             ode: ode::Options {
-                rtol: 1e-11,
-                atol: 1e-12,
+                rtol: 1e-10,
+                atol: 1e-11,
                 ..ode::Options::default()
             },
             mode: Mode::ZeroDynamics,
