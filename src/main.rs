@@ -158,6 +158,15 @@ struct SimulateArgs {
     /// zero dynamics.
     #[arg(long)]
     full_order: bool,
+    /// For a biped certificate: the paper's leader experiment instead of random runs —
+    /// `straight` (the leader walks straight at the gait speed) or `curve`. Prints the drift
+    /// with G1 alone against the switching supervisor (the paper's Φ rule gated by the
+    /// certificate's dwell time) and writes the figures under --figures.
+    #[arg(long)]
+    leader: Option<String>,
+    /// Directory for the leader experiment's figures (path, switching signal, z on the basins).
+    #[arg(long, default_value = "figures")]
+    figures: PathBuf,
 }
 
 #[derive(clap::Args)]
@@ -542,8 +551,11 @@ fn simulate(args: SimulateArgs) -> Result<()> {
                 "zero dynamics"
             }
         );
-    } else if args.full_order {
-        bail!("--full-order applies to biped certificates only");
+    } else if args.full_order || args.leader.is_some() {
+        bail!("--full-order and --leader apply to biped certificates only");
+    }
+    if let Some(kind) = &args.leader {
+        return leader_experiment(&v, &sys, kind, &args);
     }
     let settings = BatchSettings {
         runs: args.runs,
@@ -727,6 +739,155 @@ fn load_biped(
     };
     let (posture, gaits) = file.gaits(&biped)?;
     Ok((biped, posture, gaits))
+}
+
+/// The paper's Section IV-D on a verified biped certificate.
+fn leader_experiment(
+    v: &kernel::verify::Verified,
+    sys: &safeswitch::sim::System,
+    kind: &str,
+    args: &SimulateArgs,
+) -> Result<()> {
+    use safeswitch::biped::leader::{self, Ellipse, LeaderPath, Policy, Scenario};
+    use safeswitch::biped::{Biped, GaitFile, Mode};
+    let biped = Biped::builtin();
+    let (_, gaits) = GaitFile::builtin().gaits(&biped)?;
+    // primitives in the certificate's order must be G0, G1, G2 (the policy's indices)
+    let names: Vec<&str> = v.certificate.names.iter().map(String::as_str).collect();
+    if names != ["G0", "G1", "G2"] {
+        bail!(
+            "the leader policy needs primitives G0, G1, G2 in that order; the certificate has {names:?}"
+        );
+    }
+    let g1 = &gaits[1];
+    let free = safeswitch::biped::stride(
+        &biped,
+        &g1.steps,
+        g1.fixed_point,
+        &safeswitch::biped::ConstantForce::default(),
+        &safeswitch::biped::StepOptions::default(),
+    )?;
+    let speed = free.displacement.x.hypot(free.displacement.y) / free.duration;
+    let path = match kind {
+        "straight" => LeaderPath::Straight {
+            speed,
+            heading: 0.0,
+        },
+        "curve" => LeaderPath::Curve {
+            speed,
+            radius: 8.0,
+            turn_left: true,
+        },
+        other => bail!("--leader {other:?}: expected straight or curve"),
+    };
+    let strides = if args.strides == 200 {
+        24
+    } else {
+        args.strides
+    };
+    let mode = if args.full_order {
+        Mode::FullOrder
+    } else {
+        Mode::ZeroDynamics
+    };
+    let c = &v.claims;
+    let mut switching = Scenario::new(path, &gaits, strides);
+    switching.mode = mode;
+    switching.dwell = Some((c.n0, c.na_num, c.na_den));
+    let mut single = switching.clone();
+    single.policy = Policy::Single(1);
+    single.dwell = None;
+    let (run_single, fell_single) = leader::run_partial(&biped, &gaits, &single);
+    let (run_switch, fell_switch) = leader::run_partial(&biped, &gaits, &switching);
+    let basins: Vec<Ellipse> = sys
+        .prims
+        .iter()
+        .map(|p| Ellipse {
+            center: [p.center[0], p.center[1]],
+            p: [[p.p[0], p.p[1]], [p.p[2], p.p[3]]],
+            level: p.level,
+        })
+        .collect();
+    let check = leader::check_run(&run_switch, &basins, c.n0, c.na_num, c.na_den);
+    println!(
+        "leader: {kind}, speed {speed:.3} m/s, gains K = {} N/m, N = {} N·s/m, {strides} strides",
+        switching.gains.k, switching.gains.n
+    );
+    let fell = |f: &Option<(usize, safeswitch::biped::Fell)>| match f {
+        None => String::new(),
+        Some((k, e)) => format!("  (FELL at stride {k}: {e})"),
+    };
+    println!(
+        "G1 alone:  final lateral error {:+.3} m, max {:.3} m, peak force {:.2} N{}",
+        run_single.final_lateral_error,
+        run_single.max_lateral_error,
+        run_single.peak_force,
+        fell(&fell_single)
+    );
+    println!(
+        "switching: final lateral error {:+.3} m, max {:.3} m, max distance to the leader {:.3} m, peak force {:.2} N{}",
+        run_switch.final_lateral_error,
+        run_switch.max_lateral_error,
+        run_switch.max_distance,
+        run_switch.peak_force,
+        fell(&fell_switch)
+    );
+    let signal: String = run_switch
+        .signal()
+        .iter()
+        .map(|s| char::from(b'0' + *s as u8))
+        .collect();
+    println!(
+        "switching signal σ: {signal} ({} switches; ADT(N̄0 = {}, N̄a = {}/{}) {})",
+        check.switches,
+        c.n0,
+        c.na_num,
+        c.na_den,
+        if check.admissible {
+            "satisfied"
+        } else {
+            "VIOLATED"
+        }
+    );
+    println!(
+        "every state inside ∩p Bp: {} (largest max_p Vp(z)/cp = {:.4})",
+        if check.inside() { "yes" } else { "NO" },
+        check.worst_ratio
+    );
+    std::fs::create_dir_all(&args.figures)
+        .with_context(|| format!("cannot create {}", args.figures.display()))?;
+    let write = |name: &str, text: String| -> Result<()> {
+        let p = args.figures.join(name);
+        safeswitch::io::write_atomic(&p, text.as_bytes())
+            .with_context(|| format!("cannot write {}", p.display()))?;
+        println!("wrote {}", p.display());
+        Ok(())
+    };
+    write(
+        &format!("leader-{kind}-path.svg"),
+        leader::path_svg(
+            &[("G1 alone", &run_single), ("switching", &run_switch)],
+            &format!("leader ({kind}): pelvis paths, top view"),
+        ),
+    )?;
+    write(
+        &format!("leader-{kind}-signal.svg"),
+        leader::signal_svg(&run_switch, "switching signal σ(k)"),
+    )?;
+    let trace: Vec<(usize, Vec<f64>)> = run_switch
+        .strides
+        .iter()
+        .map(|s| (s.gait, s.z.to_vec()))
+        .collect();
+    if let Some(fig) =
+        safeswitch::sim::svg::figure(sys, &[trace], &format!("leader ({kind}): z on the basins"))
+    {
+        write(&format!("leader-{kind}-basins.svg"), fig)?;
+    }
+    if fell_switch.is_some() || !check.admissible || !check.inside() {
+        bail!("the switched run left what the certificate covers");
+    }
+    Ok(())
 }
 
 /// The true stride maps of a biped certificate's primitives (the built-in robot and gaits,

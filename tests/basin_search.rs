@@ -228,7 +228,7 @@ fn max_level_caps_the_basin() {
     )
     .expect("capped basin");
     let c = to_f64(capped.level());
-    assert!(c <= 0.1 && c >= 0.1 * (1.0 - 1e-4), "capped level {c}");
+    assert!((0.1 * (1.0 - 1e-4)..=0.1).contains(&c), "capped level {c}");
     kernel::check_basin(&capped.certificate, &kernel::Limits::default()).expect("kernel accepts");
     let loose = certify_basin(
         &map,

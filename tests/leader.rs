@@ -352,3 +352,23 @@ fn svg_figures_are_well_formed() {
         let _ = std::fs::write(dir.join("signal.svg"), &sig);
     }
 }
+
+/// With the certificate's dwell time as a gate, the supervisor's signal is admissible by
+/// construction; the paper's rule without the gate switches more often than ADT(1, 8) allows.
+#[test]
+fn the_dwell_gate_keeps_the_signal_admissible() {
+    let s = setup();
+    let free = run_partial(&s.biped, &s.gaits, &straight(Policy::PAPER)).0;
+    let mut gated = straight(Policy::PAPER);
+    gated.dwell = Some((1, 8, 1));
+    let (g, _) = run_partial(&s.biped, &s.gaits, &gated);
+    assert!(signal_admissible(&g.signal(), 1, 8, 1), "{:?}", g.signal());
+    assert!(g.switch_count() >= 1, "the gate never let a switch through");
+    let f = free.signal();
+    assert!(
+        !signal_admissible(&f, 1, 8, 1),
+        "the ungated paper rule ({} switches in {} strides) happens to satisfy ADT(1, 8)",
+        free.switch_count(),
+        f.len()
+    );
+}

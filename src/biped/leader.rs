@@ -366,6 +366,10 @@ pub struct Scenario {
     /// Where the leader's path starts relative to the biped's initial pelvis position, in the
     /// biped's initial heading frame (forward, left), m. Zero in the paper's setting.
     pub leader_offset: [f64; 2],
+    /// The certificate's ADT(N̄0, N̄a = num/den): when set, a switch the policy asks for is
+    /// made only if the token bucket allows it (the supervisor the certificate covers);
+    /// otherwise the current gait is kept.
+    pub dwell: Option<(u32, u32, u32)>,
 }
 
 impl Scenario {
@@ -380,6 +384,7 @@ impl Scenario {
             start_gait: 1,
             z0: gaits[1].fixed_point,
             leader_offset: [0.0, 0.0],
+            dwell: None,
         }
     }
 }
@@ -535,6 +540,9 @@ pub fn run_partial(
     let mut failure = None;
     // The stance-foot yaw is an Euler angle in (−π, π]; the heading is tracked unwrapped.
     let mut heading = psi0;
+    let mut bucket = scenario
+        .dwell
+        .map(|(n0, num, den)| crate::sim::adt::TokenBucket::new(n0, num, den));
     for k in 0..scenario.strides {
         let Some(gait) = gaits.get(sigma) else {
             failure = Some((k, Fell::Dynamics(format!("the policy chose gait {sigma}"))));
@@ -590,7 +598,15 @@ pub fn run_partial(
         });
         let pe = pelvis_position(biped, &next_pre, &next_frame);
         lateral_errors.push(trajectory.lateral_error([pe.x, pe.y]));
-        sigma = scenario.policy.next(phi_k);
+        let wanted = scenario.policy.next(phi_k);
+        sigma = match bucket.as_mut() {
+            None => wanted,
+            Some(b) => {
+                let switch = wanted != sigma && b.can_switch();
+                b.step(switch);
+                if switch { wanted } else { sigma }
+            }
+        };
         heading = heading_end;
         z = out.z;
         pre = next_pre;
