@@ -167,6 +167,10 @@ struct SimulateArgs {
     /// Directory for the leader experiment's figures (path, switching signal, z on the basins).
     #[arg(long, default_value = "figures")]
     figures: PathBuf,
+    /// Leader impedance gains K,N (N/m, N·s/m); default 0.5,0.5 (peak force below 1 N: the
+    /// gaits' basins are small).
+    #[arg(long)]
+    leader_gains: Option<String>,
 }
 
 #[derive(clap::Args)]
@@ -791,14 +795,26 @@ fn leader_experiment(
         Mode::ZeroDynamics
     };
     let c = &v.claims;
-    let mut switching = Scenario::new(path, &gaits, strides);
-    switching.mode = mode;
-    switching.dwell = Some((c.n0, c.na_num, c.na_den));
-    let mut single = switching.clone();
+    let mut paper = Scenario::new(path, &gaits, strides);
+    paper.mode = mode;
+    {
+        let kn = parse_floats(
+            "--leader-gains",
+            args.leader_gains.as_deref().unwrap_or("0.5,0.5"),
+        )?;
+        if kn.len() != 2 || kn.iter().any(|x| *x < 0.0) {
+            bail!("--leader-gains needs two non-negative numbers K,N");
+        }
+        paper.gains.k = kn[0];
+        paper.gains.n = kn[1];
+    }
+    let mut gated = paper.clone();
+    gated.dwell = Some((c.n0, c.na_num, c.na_den));
+    let mut single = paper.clone();
     single.policy = Policy::Single(1);
-    single.dwell = None;
     let (run_single, fell_single) = leader::run_partial(&biped, &gaits, &single);
-    let (run_switch, fell_switch) = leader::run_partial(&biped, &gaits, &switching);
+    let (run_paper, fell_paper) = leader::run_partial(&biped, &gaits, &paper);
+    let (run_switch, fell_switch) = leader::run_partial(&biped, &gaits, &gated);
     let basins: Vec<Ellipse> = sys
         .prims
         .iter()
@@ -808,52 +824,62 @@ fn leader_experiment(
             level: p.level,
         })
         .collect();
-    let check = leader::check_run(&run_switch, &basins, c.n0, c.na_num, c.na_den);
     println!(
         "leader: {kind}, speed {speed:.3} m/s, gains K = {} N/m, N = {} N·s/m, {strides} strides",
-        switching.gains.k, switching.gains.n
+        paper.gains.k, paper.gains.n
     );
     let fell = |f: &Option<(usize, safeswitch::biped::Fell)>| match f {
         None => String::new(),
         Some((k, e)) => format!("  (FELL at stride {k}: {e})"),
     };
     println!(
-        "G1 alone:  final lateral error {:+.3} m, max {:.3} m, peak force {:.2} N{}",
+        "G1 alone:            final lateral error {:+.3} m, max {:.3} m, peak force {:.2} N{}",
         run_single.final_lateral_error,
         run_single.max_lateral_error,
         run_single.peak_force,
         fell(&fell_single)
     );
-    println!(
-        "switching: final lateral error {:+.3} m, max {:.3} m, max distance to the leader {:.3} m, peak force {:.2} N{}",
-        run_switch.final_lateral_error,
-        run_switch.max_lateral_error,
-        run_switch.max_distance,
-        run_switch.peak_force,
-        fell(&fell_switch)
-    );
-    let signal: String = run_switch
-        .signal()
-        .iter()
-        .map(|s| char::from(b'0' + *s as u8))
-        .collect();
-    println!(
-        "switching signal σ: {signal} ({} switches; ADT(N̄0 = {}, N̄a = {}/{}) {})",
-        check.switches,
-        c.n0,
-        c.na_num,
-        c.na_den,
-        if check.admissible {
-            "satisfied"
-        } else {
-            "VIOLATED"
-        }
-    );
-    println!(
-        "every state inside ∩p Bp: {} (largest max_p Vp(z)/cp = {:.4})",
-        if check.inside() { "yes" } else { "NO" },
-        check.worst_ratio
-    );
+    let mut verdicts = vec![];
+    for (label, run, failed) in [
+        ("paper's rule", &run_paper, &fell_paper),
+        ("certified supervisor", &run_switch, &fell_switch),
+    ] {
+        let check = leader::check_run(run, &basins, c.n0, c.na_num, c.na_den);
+        println!(
+            "{label:<20} final lateral error {:+.3} m, max {:.3} m, max distance {:.3} m, peak force {:.2} N{}",
+            run.final_lateral_error,
+            run.max_lateral_error,
+            run.max_distance,
+            run.peak_force,
+            fell(failed)
+        );
+        let signal: String = run
+            .signal()
+            .iter()
+            .map(|s| char::from(b'0' + *s as u8))
+            .collect();
+        println!(
+            "{:<20} σ = {signal}: {} switches, ADT(N̄0 = {}, N̄a = {}/{}) {}; every z inside ∩p Bp: {} (max_p Vp/cp = {:.4}); peak stride impulse {:.3} N·s",
+            "",
+            check.switches,
+            c.n0,
+            c.na_num,
+            c.na_den,
+            if check.admissible {
+                "satisfied"
+            } else {
+                "VIOLATED"
+            },
+            if check.inside() { "yes" } else { "NO" },
+            check.worst_ratio,
+            run.strides
+                .iter()
+                .map(|s| s.impulse_world[0].hypot(s.impulse_world[1]))
+                .fold(0.0, f64::max)
+        );
+        verdicts.push(failed.is_none() && check.admissible && check.inside());
+    }
+    let run_switch_gated = &run_switch;
     std::fs::create_dir_all(&args.figures)
         .with_context(|| format!("cannot create {}", args.figures.display()))?;
     let write = |name: &str, text: String| -> Result<()> {
@@ -866,15 +892,22 @@ fn leader_experiment(
     write(
         &format!("leader-{kind}-path.svg"),
         leader::path_svg(
-            &[("G1 alone", &run_single), ("switching", &run_switch)],
+            &[
+                ("G1 alone", &run_single),
+                ("paper's rule", &run_paper),
+                ("certified supervisor", &run_switch_gated),
+            ],
             &format!("leader ({kind}): pelvis paths, top view"),
         ),
     )?;
     write(
         &format!("leader-{kind}-signal.svg"),
-        leader::signal_svg(&run_switch, "switching signal σ(k)"),
+        leader::signal_svg(
+            run_switch_gated,
+            "certified supervisor: switching signal σ(k)",
+        ),
     )?;
-    let trace: Vec<(usize, Vec<f64>)> = run_switch
+    let trace: Vec<(usize, Vec<f64>)> = run_switch_gated
         .strides
         .iter()
         .map(|s| (s.gait, s.z.to_vec()))
@@ -884,8 +917,8 @@ fn leader_experiment(
     {
         write(&format!("leader-{kind}-basins.svg"), fig)?;
     }
-    if fell_switch.is_some() || !check.admissible || !check.inside() {
-        bail!("the switched run left what the certificate covers");
+    if !verdicts[1] {
+        bail!("the certified supervisor's run left what the certificate covers");
     }
     Ok(())
 }

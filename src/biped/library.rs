@@ -38,6 +38,12 @@ pub struct BipedLibrarySettings {
     pub force_probe: f64,
     /// Common decay λ of the basin search ("auto" when None).
     pub decay: Option<String>,
+    /// κ: "auto" (largest N̄0, then smallest N̄a), "max-margin" (largest nesting slack, hence
+    /// δ) or an exact number.
+    pub kappa: String,
+    /// ε ∈ (λ, 1) of the dwell-time bound (default halfway between λ and 1): larger ε gives
+    /// a shorter dwell time N̄a and a smaller margin δ.
+    pub epsilon: Option<String>,
     /// Integrator relative tolerance of the stride map.
     pub rtol: f64,
 }
@@ -52,6 +58,8 @@ impl Default for BipedLibrarySettings {
             coefficient_bits: 40,
             force_probe: 5.0,
             decay: None,
+            kappa: "max-margin".into(),
+            epsilon: Some("19/20".into()),
             rtol: 1e-11,
         }
     }
@@ -237,8 +245,19 @@ pub fn build(
         name: "biped3d: three gaits of the built-in 3D biped (fitted restricted Poincaré maps)"
             .into(),
         settings: Settings {
-            kappa: Kappa::MaxMargin,
-            epsilon: None,
+            kappa: match settings.kappa.as_str() {
+                "auto" => Kappa::Auto,
+                "max-margin" => Kappa::MaxMargin,
+                other => Kappa::Value(
+                    crate::rational::parse_rational(other).map_err(|e| format!("kappa: {e}"))?,
+                ),
+            },
+            epsilon: match &settings.epsilon {
+                Some(e) => {
+                    Some(crate::rational::parse_rational(e).map_err(|e| format!("epsilon: {e}"))?)
+                }
+                None => None,
+            },
             decay,
             rel_tol: 1e-5,
             na_denominator: 4,
