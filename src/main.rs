@@ -895,7 +895,7 @@ fn leader_experiment(
             &[
                 ("G1 alone", &run_single),
                 ("paper's rule", &run_paper),
-                ("certified supervisor", &run_switch_gated),
+                ("certified supervisor", run_switch_gated),
             ],
             &format!("leader ({kind}): pelvis paths, top view"),
         ),
