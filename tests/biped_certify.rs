@@ -157,3 +157,37 @@ fn a_box_with_falls_is_refused() {
         .expect("a box reaching down to standstill must be refused");
     assert!(msg.contains("fell"), "{msg}");
 }
+
+/// The checked-in biped certificate verifies with the current kernel, and certifying the
+/// built-in library again (from a cold cache) reproduces its body byte for byte.
+#[test]
+fn the_reference_biped_certificate_verifies_and_is_reproduced() {
+    use base64::Engine;
+    use safeswitch_kernel::envelope::{canonical_json, parse_public_key};
+    use safeswitch_kernel::{Limits, verify::verify_envelope};
+    let env = std::fs::read("certificates/biped3d.json").unwrap();
+    let key =
+        parse_public_key(&std::fs::read_to_string("certificates/biped3d.pub").unwrap()).unwrap();
+    let v =
+        verify_envelope(&env, &key, &Limits::default()).expect("reference certificate verifies");
+    assert_eq!(v.claims.names, ["G0", "G1", "G2"]);
+    assert!(v.info.model["kind"].as_str().unwrap().contains("biped"));
+    let (_, _, lib) = built();
+    let c = safeswitch::certify::certify_library(&lib.library).unwrap();
+    let body = safeswitch::cert::body::body_with(
+        &lib.library,
+        &c,
+        "fitted restricted Poincaré maps of the built-in 3D biped",
+        lib.evidence_json(to_f64(&c.claims.delta)),
+    );
+    let fresh = canonical_json(&body).unwrap();
+    let doc: serde_json::Value = serde_json::from_slice(&env).unwrap();
+    let payload = base64::engine::general_purpose::STANDARD
+        .decode(doc["payload"].as_str().unwrap())
+        .unwrap();
+    assert!(
+        payload == fresh,
+        "re-certifying the built-in biped library changed the certificate body \
+         (regenerate certificates/biped3d.json with `certify` if the model or gaits changed)"
+    );
+}

@@ -107,3 +107,83 @@ fn dynamics_prints_a_symmetric_mass_matrix_in_joint_order() {
     let (ok, _, err) = run(&["biped", "dynamics", "--q", "0,0,0,0,0,0,0,0,x"]);
     assert!(!ok && err.contains("not a number"), "{err}");
 }
+
+#[test]
+fn simulate_runs_the_biped_certificate_on_the_true_maps() {
+    let (ok, out, err) = run(&[
+        "simulate",
+        "--cert",
+        "certificates/biped3d.json",
+        "--pubkey",
+        "certificates/biped3d.pub",
+        "--runs",
+        "24",
+        "--strides",
+        "10",
+    ]);
+    assert!(ok, "{out}\n{err}");
+    assert!(out.contains("TRUE stride maps"), "{out}");
+    assert!(out.contains("escapes from ∩ int Bp: 0 of 24 runs"), "{out}");
+    assert!(out.contains("runs breaking ADT: 0"), "{out}");
+    // the leader experiment: the certified supervisor keeps every state in the basins with an
+    // admissible signal, G1 alone drifts
+    let dir = std::env::temp_dir().join(format!("safeswitch-leader-cli-{}", std::process::id()));
+    let (ok, out, err) = run(&[
+        "simulate",
+        "--cert",
+        "certificates/biped3d.json",
+        "--pubkey",
+        "certificates/biped3d.pub",
+        "--leader",
+        "straight",
+        "--figures",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(ok, "{out}\n{err}");
+    let line = |label: &str| {
+        out.lines()
+            .find(|l| l.starts_with(label))
+            .unwrap_or_else(|| panic!("no `{label}` line in\n{out}"))
+            .to_string()
+    };
+    let lateral = |l: &str| -> f64 {
+        let i = l.find("final lateral error ").unwrap() + "final lateral error ".len();
+        l[i..].split(' ').next().unwrap().parse().unwrap()
+    };
+    let single = lateral(&line("G1 alone"));
+    let supervised = lateral(&line("certified supervisor"));
+    assert!(single.abs() > 1.0, "G1 alone did not drift: {single}");
+    assert!(
+        supervised.abs() < 0.5 * single.abs(),
+        "{supervised} vs {single}"
+    );
+    let verdict = out
+        .lines()
+        .skip_while(|l| !l.starts_with("certified supervisor"))
+        .nth(1)
+        .unwrap();
+    assert!(
+        verdict.contains("satisfied") && verdict.contains("∩p Bp: yes"),
+        "{verdict}"
+    );
+    for f in [
+        "leader-straight-path.svg",
+        "leader-straight-signal.svg",
+        "leader-straight-basins.svg",
+    ] {
+        let text = std::fs::read_to_string(dir.join(f)).unwrap();
+        assert!(
+            text.starts_with("<svg") && text.trim_end().ends_with("</svg>"),
+            "{f}"
+        );
+    }
+    // a polynomial certificate has no leader
+    let (ok, _, err) = run(&[
+        "simulate",
+        "--cert",
+        "certificates/demo-three-gaits.json",
+        "--leader",
+        "straight",
+    ]);
+    assert!(!ok && err.contains("biped certificates only"), "{err}");
+}
