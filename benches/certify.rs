@@ -1,4 +1,5 @@
-//! certify of the demo library (target < 2 s) and verify of its certificate (target < 50 ms).
+//! certify of the demo library (target < 2 s) and verify of its certificate (target < 50 ms);
+//! verify of the checked-in biped certificate (target ≤ 100 ms).
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use ed25519_dalek::SigningKey;
@@ -34,5 +35,23 @@ fn certify_and_verify(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, certify_and_verify);
+fn verify_biped(c: &mut Criterion) {
+    let env = std::fs::read("certificates/biped3d.json").unwrap();
+    let public = safeswitch_kernel::envelope::parse_public_key(
+        &std::fs::read_to_string("certificates/biped3d.pub").unwrap(),
+    )
+    .unwrap();
+    c.bench_function("verify_biped3d", |b| {
+        b.iter(|| {
+            safeswitch_kernel::verify::verify_envelope(
+                black_box(&env),
+                &public,
+                &Default::default(),
+            )
+            .unwrap()
+        })
+    });
+}
+
+criterion_group!(benches, certify_and_verify, verify_biped);
 criterion_main!(benches);
