@@ -96,8 +96,8 @@ enum BipedCommand {
     Design {
         #[arg(long)]
         out: PathBuf,
-        /// Objective evaluations per gait.
-        #[arg(long, default_value_t = 150)]
+        /// Objective evaluations per gait (100 made models/biped3d-gaits.toml).
+        #[arg(long, default_value_t = 100)]
         evals: usize,
     },
 }
@@ -167,7 +167,7 @@ struct SimulateArgs {
     /// Directory for the leader experiment's figures (path, switching signal, z on the basins).
     #[arg(long, default_value = "figures")]
     figures: PathBuf,
-    /// Leader impedance gains K,N (N/m, N·s/m); default 0.5,0.5 (peak force below 1 N: the
+    /// Leader impedance gains K,N (N/m, N·s/m); default 0.3,0.3 (peak force below 1 N: the
     /// gaits' basins are small).
     #[arg(long)]
     leader_gains: Option<String>,
@@ -800,7 +800,7 @@ fn leader_experiment(
     {
         let kn = parse_floats(
             "--leader-gains",
-            args.leader_gains.as_deref().unwrap_or("0.5,0.5"),
+            args.leader_gains.as_deref().unwrap_or("0.3,0.3"),
         )?;
         if kn.len() != 2 || kn.iter().any(|x| *x < 0.0) {
             bail!("--leader-gains needs two non-negative numbers K,N");
@@ -1129,7 +1129,16 @@ fn biped(cmd: BipedCommand) -> Result<()> {
         }
         BipedCommand::Design { out, evals } => {
             let biped = safeswitch::biped::Biped::builtin();
-            let opts = StepOptions::default();
+            // the design's own tolerance (tighter than the simulation default), fixed so that
+            // the command reproduces models/biped3d-gaits.toml
+            let opts = StepOptions {
+                ode: safeswitch::ode::Options {
+                    rtol: 1e-11,
+                    atol: 1e-12,
+                    ..safeswitch::ode::Options::default()
+                },
+                ..StepOptions::default()
+            };
             let file = safeswitch::biped::design::design_library(
                 &biped,
                 &safeswitch::biped::gait::PostureParams::default(),

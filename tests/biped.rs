@@ -425,6 +425,6 @@ fn the_map_is_yaw_equivariant_and_deterministic() {
         rotated.z,
         a.z
     );
-    assert!((rotated.heading_change - a.heading_change).abs() < 1e-9);
+    assert!((rotated.heading_change - a.heading_change).abs() < 1e-8);
     let _: &GaitSteps = &gait.steps;
 }

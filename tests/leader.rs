@@ -52,6 +52,9 @@ fn straight(policy: Policy) -> Scenario {
         STRIDES,
     );
     sc.policy = policy;
+    // the gains `simulate --leader` uses: the gaits' basins are small, a gentle pull keeps z
+    // inside them
+    sc.gains = Gains { k: 0.3, n: 0.3 };
     sc
 }
 
@@ -109,9 +112,9 @@ fn straight_leader_single_primitive_drifts_switching_follows() {
         single.final_lateral_error
     );
     // Switching: every stride completed, and the biped stays within 0.8 m of the line. The
-    // bang-bang rule turns ±20° per stride and reacts one stride late, so it weaves about the
-    // line with an amplitude of the order of a stride length (0.69 m); the measured band is
-    // ≈ ±0.55 m.
+    // bang-bang rule turns ±10° per stride and reacts one stride late, so it weaves about the
+    // line with an amplitude of the order of a stride length (0.68 m); the measured band is
+    // ≈ ±0.5 m.
     assert_eq!(switching.strides.len(), STRIDES);
     assert!(switching.switch_count() >= 2);
     assert!(

@@ -113,7 +113,7 @@ pub fn evaluate(
 pub fn objective(target: &Target, fp: &FixedPoint) -> f64 {
     let s = GaitSummary::from_fixed_point("", "", fp);
     let hinge = |x: f64| if x > 0.0 { x * x } else { 0.0 };
-    50.0 * hinge(fp.spectral_radius - target.max_spectral_radius)
+    10.0 * hinge(fp.spectral_radius - target.max_spectral_radius)
         + 50.0 * (s.heading_change_deg.to_radians() - target.heading).powi(2)
         + 20.0 * (s.speed - target.speed).powi(2)
         + 10.0 * hinge(s.max_friction_ratio - 0.45)
@@ -294,7 +294,7 @@ pub fn design_library(
         description: "walks straight".into(),
         heading: 0.0,
         speed: 0.65,
-        max_spectral_radius: 0.35,
+        max_spectral_radius: 0.6,
     };
     let sym = [Knob::Both(1), Knob::Both(2), Knob::Both(5), Knob::Both(6)];
     let search = Search {
@@ -314,7 +314,7 @@ pub fn design_library(
         description: description.into(),
         heading,
         speed: 0.65,
-        max_spectral_radius: 0.35,
+        max_spectral_radius: 0.6,
     };
     let anti = [Knob::Anti(4), Knob::Anti(0), Knob::Anti(5)];
     for target in [

@@ -51,7 +51,7 @@ pub struct BipedLibrarySettings {
 impl Default for BipedLibrarySettings {
     fn default() -> Self {
         BipedLibrarySettings {
-            half_width: [0.12, 0.18],
+            half_width: [0.11, 0.165],
             per_axis: 15,
             min_degree: 1,
             max_degree: 6,
