@@ -353,6 +353,31 @@ pub struct FullOrder<'a> {
     pub buf: Buffers,
 }
 
+/// A closed loop as an ODE, with the full set of instantaneous quantities at a state.
+pub trait ClosedLoop<const N: usize>: System<N, Error = String> {
+    /// Accelerations, torques, forces and clearances at `x` (absolute time `t`).
+    fn point(&mut self, t: f64, x: &[f64; N]) -> Result<Point, String>;
+    fn buffers(&mut self) -> &mut Buffers;
+}
+
+impl ClosedLoop<4> for ZeroDynamics<'_> {
+    fn point(&mut self, t: f64, x: &[f64; 4]) -> Result<Point, String> {
+        self.ctx.zd_accel(&mut self.buf, t, x, true)
+    }
+    fn buffers(&mut self) -> &mut Buffers {
+        &mut self.buf
+    }
+}
+
+impl ClosedLoop<18> for FullOrder<'_> {
+    fn point(&mut self, t: f64, x: &[f64; 18]) -> Result<Point, String> {
+        self.ctx.full_accel(&mut self.buf, t, x, true)
+    }
+    fn buffers(&mut self) -> &mut Buffers {
+        &mut self.buf
+    }
+}
+
 impl System<4> for ZeroDynamics<'_> {
     type Error = String;
     fn rhs(&mut self, t: f64, y: &[f64; 4], dy: &mut [f64; 4]) -> Result<(), String> {

@@ -11,8 +11,8 @@
 
 use super::constraints::{Correction, NA, StepConstraints};
 use super::dynamics::{
-    Buffers, EV_FOOT, EV_KNEE, EV_NORMAL, EV_PHASE, EV_STALL, ExternalForce, Frame, FullOrder,
-    IMPACT_ARMED, Point, StepContext, ZeroDynamics, surface_state,
+    Buffers, ClosedLoop, EV_FOOT, EV_KNEE, EV_NORMAL, EV_PHASE, EV_STALL, ExternalForce, Frame,
+    FullOrder, IMPACT_ARMED, Point, StepContext, ZeroDynamics, surface_state,
 };
 use super::model::{Biped, mirror};
 use crate::ode::{self, Outcome};
@@ -202,39 +202,10 @@ pub fn step(
                 ctx,
                 buf: Buffers::new(biped),
             };
-            let mut states: Vec<(f64, [f64; 4])> = Vec::new();
-            let (outcome, _) = ode::solve(&mut sys, 0.0, y0, opts.t_max, &opts.ode, |s| {
-                if opts.detail || opts.record {
-                    states.push((s.t1, *s.y1()));
-                }
-            })
-            .map_err(|e| Fell::Dynamics(format!("{e:?}")))?;
-            if opts.detail || opts.record {
-                states.insert(0, (0.0, y0));
-                for (t, x) in &states {
-                    let p = sys
-                        .ctx
-                        .zd_accel(&mut sys.buf, new_frame.t0 + t, x, true)
-                        .map_err(Fell::Dynamics)?;
-                    record(
-                        biped,
-                        &mut report,
-                        &p,
-                        &new_frame,
-                        *t,
-                        opts.record,
-                        &mut sys.buf,
-                    );
-                }
-            }
-            match outcome {
-                Outcome::Reached { t, .. } => return Err(Fell::Timeout { t }),
-                Outcome::Event { index, t, y, .. } => {
-                    let cv = constraints.eval(y[1], &correction);
-                    let (q, qd) = surface_state(&y, &cv);
-                    (t, PreImpact { q, qd }, (index, cv.s))
-                }
-            }
+            let (t, y, index) = swing(&mut sys, y0, opts, biped, &new_frame, &mut report)?;
+            let cv = constraints.eval(y[1], &correction);
+            let (q, qd) = surface_state(&y, &cv);
+            (t, PreImpact { q, qd }, (index, cv.s))
         }
         Mode::FullOrder => {
             let mut y0 = [0.0; 18];
@@ -244,40 +215,10 @@ pub fn step(
                 ctx,
                 buf: Buffers::new(biped),
             };
-            let mut states: Vec<(f64, [f64; 18])> = Vec::new();
-            let (outcome, _) = ode::solve(&mut sys, 0.0, y0, opts.t_max, &opts.ode, |s| {
-                if opts.detail || opts.record {
-                    states.push((s.t1, *s.y1()));
-                }
-            })
-            .map_err(|e| Fell::Dynamics(format!("{e:?}")))?;
-            if opts.detail || opts.record {
-                states.insert(0, (0.0, y0));
-                for (t, x) in &states {
-                    let p = sys
-                        .ctx
-                        .full_accel(&mut sys.buf, new_frame.t0 + t, x, true)
-                        .map_err(Fell::Dynamics)?;
-                    record(
-                        biped,
-                        &mut report,
-                        &p,
-                        &new_frame,
-                        *t,
-                        opts.record,
-                        &mut sys.buf,
-                    );
-                }
-            }
-            match outcome {
-                Outcome::Reached { t, .. } => return Err(Fell::Timeout { t }),
-                Outcome::Event { index, t, y, .. } => {
-                    let q: [f64; 9] = std::array::from_fn(|i| y[i]);
-                    let qd: [f64; 9] = std::array::from_fn(|i| y[9 + i]);
-                    let s = constraints.phase(q[1]);
-                    (t, PreImpact { q, qd }, (index, s))
-                }
-            }
+            let (t, y, index) = swing(&mut sys, y0, opts, biped, &new_frame, &mut report)?;
+            let q: [f64; 9] = std::array::from_fn(|i| y[i]);
+            let qd: [f64; 9] = std::array::from_fn(|i| y[9 + i]);
+            (t, PreImpact { q, qd }, (index, constraints.phase(q[1])))
         }
     };
     let (index, s) = index;
@@ -299,6 +240,37 @@ pub fn step(
         },
         report,
     })
+}
+
+/// Integrate a swing phase to its first terminal event: `(t, y, event index)`, with the
+/// step's statistics (and samples, if asked) gathered at every accepted integration step.
+fn swing<const N: usize, S: ClosedLoop<N>>(
+    sys: &mut S,
+    y0: [f64; N],
+    opts: &StepOptions,
+    biped: &Biped,
+    frame: &Frame,
+    report: &mut StepReport,
+) -> Result<(f64, [f64; N], usize), Fell> {
+    let keep = opts.detail || opts.record;
+    let mut states: Vec<(f64, [f64; N])> = Vec::new();
+    if keep {
+        states.push((0.0, y0));
+    }
+    let (outcome, _) = ode::solve(sys, 0.0, y0, opts.t_max, &opts.ode, |s| {
+        if keep {
+            states.push((s.t1, *s.y1()));
+        }
+    })
+    .map_err(|e| Fell::Dynamics(format!("{e:?}")))?;
+    for (t, x) in &states {
+        let p = sys.point(frame.t0 + t, x).map_err(Fell::Dynamics)?;
+        record(biped, report, &p, frame, *t, opts.record, sys.buffers());
+    }
+    match outcome {
+        Outcome::Reached { t, .. } => Err(Fell::Timeout { t }),
+        Outcome::Event { index, t, y, .. } => Ok((t, y, index)),
+    }
 }
 
 fn record(
