@@ -715,7 +715,8 @@ const RUN_COLORS: [&str; 6] = [
     "#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b",
 ];
 /// Colours of G0, G1, G2 (as in the basin figure: red, green, blue).
-const GAIT_COLORS: [&str; 3] = ["#d62728", "#2ca02c", "#1f77b4"];
+/// The same per-primitive colours as the Fig.-4 figure (`sim::svg`).
+const GAIT_COLORS: [&str; 3] = ["#d62728", "#1f77b4", "#2ca02c"];
 
 fn escape(s: &str) -> String {
     s.replace('&', "&amp;")
@@ -745,7 +746,7 @@ fn thin(points: impl Iterator<Item = (f64, f64)>) -> Vec<String> {
 
 /// Top view (X right, Y up, equal scales): the leader's path dashed, each run's pelvis path
 /// as one polyline in its own colour, stance feet as small squares, the start of each stride
-/// as a dot coloured by the active gait (G0 red, G1 green, G2 blue), and a legend.
+/// as a dot coloured by the active gait (G0 red, G1 blue, G2 green), and a legend.
 pub fn path_svg(runs: &[(&str, &LeaderRun)], title: &str) -> String {
     let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
     let mut grow = |p: [f64; 2]| {
@@ -880,7 +881,7 @@ pub fn path_svg(runs: &[(&str, &LeaderRun)], title: &str) -> String {
     let ly = plot_bottom + 44.0 + 20.0 * runs.len() as f64;
     let _ = writeln!(
         s,
-        r#"<text x="{:.1}" y="{:.1}" text-anchor="end">dashed: leader; dots: stride start (G0 red, G1 green, G2 blue); X forward, Y left (m)</text>"#,
+        r#"<text x="{:.1}" y="{:.1}" text-anchor="end">dashed: leader; dots: stride start (G0 red, G1 blue, G2 green); X forward, Y left (m)</text>"#,
         w - 10.0,
         ly - 4.0
     );
