@@ -714,7 +714,6 @@ pub fn check_run(
 const RUN_COLORS: [&str; 6] = [
     "#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b",
 ];
-/// Colours of G0, G1, G2 (as in the basin figure: red, green, blue).
 /// The same per-primitive colours as the Fig.-4 figure (`sim::svg`).
 const GAIT_COLORS: [&str; 3] = ["#d62728", "#1f77b4", "#2ca02c"];
 
