@@ -139,9 +139,10 @@ struct SimulateArgs {
     strides: usize,
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// F: disturbances |d| ≤ F·δ (F ≤ 1 is inside the certificate).
-    #[arg(long, default_value_t = 1.0)]
-    disturbance: f64,
+    /// F: disturbances |d| ≤ F·δ. Inside the certificate: F ≤ 1 for exact maps; for a biped
+    /// certificate (true maps within e_p of the fits, empirically) F ≤ 1 − e_p/δ, the default.
+    #[arg(long)]
+    disturbance: Option<f64>,
     /// Only this kind of disturbance: random, constant or adversarial (default: all, in turn).
     #[arg(long)]
     disturbance_kind: Option<String>,
@@ -459,7 +460,7 @@ fn certify(args: CertifyArgs) -> Result<()> {
         }
         let m = b.margins(delta_f);
         println!(
-            "fit residual (empirical) max e_p = {:.3e} = {:.1}% of δ",
+            "fit residual (empirical) max (e_p + fixed-point shift) = {:.3e} = {:.1}% of δ",
             m.residual_bound,
             100.0 * m.residual_share
         );
@@ -522,11 +523,10 @@ fn verify_file(
 
 fn simulate(args: SimulateArgs) -> Result<()> {
     use safeswitch::sim::{self, BatchSettings, Disturbance, Switching};
-    if !(args.disturbance >= 0.0 && args.disturbance.is_finite()) {
-        bail!(
-            "--disturbance must be a finite number ≥ 0, not {}",
-            args.disturbance
-        );
+    if let Some(f) = args.disturbance
+        && !(f >= 0.0 && f.is_finite())
+    {
+        bail!("--disturbance must be a finite number ≥ 0, not {f}");
     }
     if args.runs == 0 || args.strides == 0 {
         bail!("--runs and --strides must be positive");
@@ -561,22 +561,39 @@ fn simulate(args: SimulateArgs) -> Result<()> {
     if let Some(kind) = &args.leader {
         return leader_experiment(&v, &sys, kind, &args);
     }
+    // The largest F inside the certificate: for fitted maps, the true map is the certified one
+    // disturbed by up to e_p (+ the fixed-point shift), which uses part of δ (empirical).
+    let f_inside = if is_biped {
+        let share = v.info.evidence["margins"]["residual_share"]
+            .as_str()
+            .and_then(|x| x.parse::<f64>().ok())
+            .unwrap_or(f64::INFINITY);
+        println!(
+            "the fits' residual bound uses {:.1}% of δ (empirical): disturbances up to {:.3}·δ are inside",
+            100.0 * share,
+            (1.0 - share).max(0.0)
+        );
+        (1.0 - share).max(0.0)
+    } else {
+        1.0
+    };
+    let factor = args.disturbance.unwrap_or(f_inside);
     let settings = BatchSettings {
         runs: args.runs,
         strides: args.strides,
         seed: args.seed,
-        disturbance_factor: args.disturbance,
+        disturbance_factor: factor,
         ignore_dwell: args.ignore_dwell,
         disturbance: kind,
     };
-    let inside = !args.ignore_dwell && args.disturbance <= 1.0;
+    let inside = !args.ignore_dwell && factor <= f_inside;
     println!(
         "simulating {} runs × {} strides, seed {}, disturbances |d| ≤ {}·δ = {:.3e}{} — {} the certificate",
         args.runs,
         args.strides,
         args.seed,
-        args.disturbance,
-        args.disturbance * sys.delta,
+        factor,
+        factor * sys.delta,
         if args.ignore_dwell {
             ", switching at every stride (dwell time ignored)"
         } else {
@@ -639,7 +656,7 @@ fn simulate(args: SimulateArgs) -> Result<()> {
             };
             let z0 = sys.initial_state(&mut rng, 0.5);
             let mut trace = Vec::new();
-            let d = kind.unwrap_or(if args.disturbance > 0.0 {
+            let d = kind.unwrap_or(if factor > 0.0 {
                 Disturbance::Adversarial
             } else {
                 Disturbance::None
@@ -656,7 +673,7 @@ fn simulate(args: SimulateArgs) -> Result<()> {
                 &z0,
                 &signal,
                 d,
-                args.disturbance * sys.delta,
+                factor * sys.delta,
                 &mut rng,
                 Some(&mut trace),
             );
@@ -666,7 +683,7 @@ fn simulate(args: SimulateArgs) -> Result<()> {
             "{} — {} runs shown, F = {}",
             args.cert.display(),
             traces.len(),
-            args.disturbance
+            factor
         );
         match sim::svg::figure(&sys, &traces, &title) {
             Some(svg) => {
@@ -682,7 +699,7 @@ fn simulate(args: SimulateArgs) -> Result<()> {
             "kind": "safeswitch simulation report (empirical evidence, not a certificate)",
             "certificate": args.cert.display().to_string(),
             "runs": report.runs, "strides": report.strides, "seed": args.seed,
-            "disturbance_factor": args.disturbance, "delta": sys.delta,
+            "disturbance_factor": factor, "delta": sys.delta,
             "ignore_dwell": args.ignore_dwell,
             "inside_certificate": inside,
             "escapes": report.escapes,

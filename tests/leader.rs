@@ -364,7 +364,9 @@ fn the_dwell_gate_keeps_the_signal_admissible() {
     let free = run_partial(&s.biped, &s.gaits, &straight(Policy::PAPER)).0;
     let mut gated = straight(Policy::PAPER);
     gated.dwell = Some((1, 8, 1));
-    let (g, _) = run_partial(&s.biped, &s.gaits, &gated);
+    let (g, fell) = run_partial(&s.biped, &s.gaits, &gated);
+    assert!(fell.is_none(), "the gated run fell: {fell:?}");
+    assert_eq!(g.strides.len(), STRIDES);
     assert!(signal_admissible(&g.signal(), 1, 8, 1), "{:?}", g.signal());
     assert!(g.switch_count() >= 1, "the gate never let a switch through");
     let f = free.signal();

@@ -207,7 +207,8 @@ pub fn step_constraints(posture: &Posture, shape: &StepShape) -> StepConstraints
 pub struct GaitEntry {
     pub name: String,
     pub description: String,
-    /// Left-stance step, then right-stance step (canonical coordinates).
+    /// The stride's first and second step, each in canonical coordinates (from the unmirrored
+    /// start of `stride`, the first is simulated mirrored: a right-stance step in the world).
     pub steps: [StepShape; 2],
     /// Fixed point z* = (q̇1, q̇2) at the pre-impact instant (rad/s).
     pub fixed_point: [f64; 2],

@@ -4,8 +4,9 @@
 //! polynomial library. The basin search is limited to the largest `{Vp ≤ c}` inside the box.
 //!
 //! What the certificate proves is about the *fitted* maps. How well they stand for the true
-//! maps is empirical evidence, recorded under `evidence`: the fit residual bound `ep` (held-out
-//! maximum plus a Lipschitz inflation between samples) and the force sensitivity (how far ρp
+//! maps is empirical evidence, recorded under `evidence`: the fit residual bound `ep` (the final
+//! fit's largest residual over all samples plus a Lipschitz inflation between samples; held-out
+//! errors choose the degree) and the force sensitivity (how far ρp
 //! moves per N·s of stride-integrated force at the pelvis). The true switched system is a
 //! disturbed version of the certified one with `|d_k| ≤ ep + S·|∫F dt|`; it is inside the
 //! certificate while that stays below δ.
@@ -278,23 +279,24 @@ pub fn build(
 pub struct Margins {
     /// δ (Euclidean, in z), rounded from the exact certified value.
     pub delta: f64,
-    /// max_p e_p.
+    /// max_p (e_p + fixed-point shift): the empirical bound on |ρ_true − ρ_certified|.
     pub residual_bound: f64,
-    /// max_p e_p / δ.
+    /// residual_bound / δ.
     pub residual_share: f64,
     /// max_p S_p.
     pub force_sensitivity: f64,
-    /// (δ − max e_p) / max S_p: the largest stride-integrated force (N·s) still inside δ,
+    /// (δ − residual_bound) / max S_p: the largest stride-integrated force (N·s) still inside δ,
     /// or a negative number when the residual alone exceeds δ.
     pub max_integrated_force: f64,
 }
 
 impl BipedLibrary {
     pub fn margins(&self, delta: f64) -> Margins {
+        // |ρ_true − ρ_certified| ≤ e_p + the constant removed by the exact-fixed-point shift
         let ep = self
             .evidence
             .iter()
-            .map(|e| e.fit.residual_bound)
+            .map(|e| e.fit.residual_bound + e.fixed_point_shift)
             .fold(0.0, f64::max);
         let s = self
             .evidence

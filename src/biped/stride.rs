@@ -2,7 +2,7 @@
 //!
 //! A step starts at a pre-impact state on `S ∩ Z`: impact (rigid, extended coordinates),
 //! relabel + mirror, post-impact correction, swing phase until the swing foot touches down
-//! after mid-step. A stride is two steps (left stance, then right stance); with `z = (q̇1, q̇2)`
+//! after mid-step. A stride is two steps (one on each leg); with `z = (q̇1, q̇2)`
 //! at the pre-impact instant, `z_{k+1} = ρ_p(z_k, F_e)`. The configuration on `S ∩ Z` is the
 //! common end-of-step posture, and nothing depends on the yaw `q1` (yaw equivariance), so
 //! the map is two-dimensional.
@@ -12,7 +12,7 @@
 use super::constraints::{Correction, NA, StepConstraints};
 use super::dynamics::{
     Buffers, ClosedLoop, EV_FOOT, EV_KNEE, EV_NORMAL, EV_PHASE, EV_STALL, ExternalForce, Frame,
-    FullOrder, IMPACT_ARMED, Point, StepContext, ZeroDynamics, surface_state,
+    FullOrder, IMPACT_ARMED, Point, StepContext, THETA_DOT_MIN, ZeroDynamics, surface_state,
 };
 use super::model::{Biped, mirror};
 use crate::ode::{self, Outcome};
@@ -252,6 +252,18 @@ fn swing<const N: usize, S: ClosedLoop<N>>(
     frame: &Frame,
     report: &mut StepReport,
 ) -> Result<(f64, [f64; N], usize), Fell> {
+    // A terminal event fires on a sign change during the step; a condition that already holds
+    // at its start must be caught here.
+    let p0 = sys.point(frame.t0, &y0).map_err(Fell::Dynamics)?;
+    if p0.qd[1] <= THETA_DOT_MIN {
+        return Err(Fell::PhaseStall { s: p0.s });
+    }
+    if p0.grf.z <= 0.0 {
+        return Err(Fell::NegativeNormalForce { s: p0.s });
+    }
+    if p0.knee_height <= 0.0 {
+        return Err(Fell::KneeBelowGround { s: p0.s });
+    }
     let keep = opts.detail || opts.record;
     let mut states: Vec<(f64, [f64; N])> = Vec::new();
     if keep {
@@ -356,7 +368,8 @@ pub fn stride_from(
     Ok(StrideOutcome {
         z: [b.pre.qd[0], b.pre.qd[1]],
         duration: a.report.duration + b.report.duration,
-        heading_change: yaw1 - yaw0,
+        heading_change: (yaw1 - yaw0 + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
+            - std::f64::consts::PI,
         displacement: b.frame.to_world(&b.frame.foot) - frame.to_world(&frame.foot),
         steps: [a.report, b.report],
         end: (b.pre, b.frame),
