@@ -357,12 +357,7 @@ fn certify(args: CertifyArgs) -> Result<()> {
     let delta_f = safeswitch::rational::to_f64(&c.claims.delta);
     let body = match &biped_lib {
         None => safeswitch::cert::body::body(&lib, &c),
-        Some(b) => safeswitch::cert::body::body_with(
-            &lib,
-            &c,
-            "fitted restricted Poincaré maps of the built-in 3D biped",
-            b.evidence_json(delta_f),
-        ),
+        Some(b) => b.body(&c),
     };
     let envelope = seal(&body, &key).context("cannot canonicalise the certificate body")?;
     let public = key.verifying_key().to_bytes();
@@ -392,16 +387,7 @@ fn certify(args: CertifyArgs) -> Result<()> {
             .iter()
             .map(|x| format!("{:.4}", f(x)))
             .collect();
-        let e: Vec<String> = c.floats.eigenvalues[i]
-            .iter()
-            .map(|(re, im)| {
-                if im.abs() < 1e-12 {
-                    format!("{re:.4}")
-                } else {
-                    format!("{re:.4}{im:+.4}i")
-                }
-            })
-            .collect();
+        let e = fmt_eigenvalues(&c.floats.eigenvalues[i]);
         println!(
             "{:<14} {:>24} {:>28} {:>10} {:>14.6} {:>12}",
             k.names[i],
@@ -727,6 +713,19 @@ fn simulate(args: SimulateArgs) -> Result<()> {
     Ok(())
 }
 
+/// Eigenvalues `(re, im)` as `0.1234` or `0.1234+0.0567i`.
+fn fmt_eigenvalues(e: &[(f64, f64)]) -> Vec<String> {
+    e.iter()
+        .map(|(re, im)| {
+            if im.abs() < 1e-12 {
+                format!("{re:.4}")
+            } else {
+                format!("{re:.4}{im:+.4}i")
+            }
+        })
+        .collect()
+}
+
 fn parse_floats(what: &str, text: &str) -> Result<Vec<f64>> {
     text.split(',')
         .map(|t| {
@@ -1028,17 +1027,7 @@ fn biped(cmd: BipedCommand) -> Result<()> {
                 return Ok(());
             }
             for s in &out {
-                let eig: Vec<String> = s
-                    .eigenvalues
-                    .iter()
-                    .map(|(re, im)| {
-                        if im.abs() < 1e-12 {
-                            format!("{re:.4}")
-                        } else {
-                            format!("{re:.4}{im:+.4}i")
-                        }
-                    })
-                    .collect();
+                let eig = fmt_eigenvalues(&s.eigenvalues);
                 println!("{} — {}", s.name, s.description);
                 println!(
                     "  fixed point z* = (q̇1, q̇2) = ({:.6}, {:.6}) rad/s   ‖ρ(z*) − z*‖ = {:.1e}",

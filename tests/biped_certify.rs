@@ -97,12 +97,7 @@ fn the_library_certifies_and_the_cache_reproduces_it() {
     let (biped, file, lib) = built();
     let c = safeswitch::certify::certify_library(&lib.library).expect("certifies");
     assert!(c.claims.n0 >= 1, "N̄0 = {}", c.claims.n0);
-    let body = safeswitch::cert::body::body_with(
-        &lib.library,
-        &c,
-        "fitted restricted Poincaré maps of the built-in 3D biped",
-        lib.evidence_json(to_f64(&c.claims.delta)),
-    );
+    let body = lib.body(&c);
     assert!(
         body["evidence"]["note"]
             .as_str()
@@ -174,12 +169,7 @@ fn the_reference_biped_certificate_verifies_and_is_reproduced() {
     assert!(v.info.model["kind"].as_str().unwrap().contains("biped"));
     let (_, _, lib) = built();
     let c = safeswitch::certify::certify_library(&lib.library).unwrap();
-    let body = safeswitch::cert::body::body_with(
-        &lib.library,
-        &c,
-        "fitted restricted Poincaré maps of the built-in 3D biped",
-        lib.evidence_json(to_f64(&c.claims.delta)),
-    );
+    let body = lib.body(&c);
     let fresh = canonical_json(&body).unwrap();
     let doc: serde_json::Value = serde_json::from_slice(&env).unwrap();
     let payload = base64::engine::general_purpose::STANDARD

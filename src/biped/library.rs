@@ -312,6 +312,17 @@ impl BipedLibrary {
         }
     }
 
+    /// The certificate body: the exact claims of `certified` (from this library), the model
+    /// kind, and the evidence section. The one place `certify` and the reference test build it.
+    pub fn body(&self, certified: &crate::certify::Certified) -> serde_json::Value {
+        crate::cert::body::body_with(
+            &self.library,
+            certified,
+            "fitted restricted Poincaré maps of the built-in 3D biped",
+            self.evidence_json(to_f64(&certified.claims.delta)),
+        )
+    }
+
     /// The certificate's `evidence` section (empirical; the kernel does not check it).
     pub fn evidence_json(&self, delta: f64) -> serde_json::Value {
         let m = self.margins(delta);
