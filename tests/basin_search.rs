@@ -245,3 +245,116 @@ fn max_level_caps_the_basin() {
         "level {c} with a cap above the optimum"
     );
 }
+
+/// The shape search (V–s alternation) on every built-in example: every iterate is accepted by
+/// the kernel, volumes grow strictly, the result is the last iterate, and the searched basin is
+/// at least as large as the Lyapunov-equation basin with the level alone searched.
+#[test]
+fn shape_search_is_monotone_and_kernel_checked_on_every_example() {
+    use safeswitch::basin::{ShapeSearch, volume};
+    use safeswitch::expr::{parse_map, parse_vector};
+    for (name, map, z, _) in safeswitch::examples::EXAMPLES {
+        let map = parse_map(map).unwrap();
+        let z = parse_vector(z).unwrap();
+        let fixed = certify_basin(
+            &map,
+            &z,
+            &BasinOptions {
+                shape: ShapeSearch::Fixed,
+                ..BasinOptions::default()
+            },
+        )
+        .unwrap();
+        let searched = certify_basin(&map, &z, &BasinOptions::default()).unwrap();
+        assert_eq!(fixed.iterates.len(), 1, "{name}: Fixed must not iterate");
+        assert_eq!(
+            searched.iterates.first().unwrap(),
+            &fixed.certificate,
+            "{name}: the search starts from the Lyapunov-equation basin"
+        );
+        assert_eq!(searched.iterates.last().unwrap(), &searched.certificate);
+        let mut last = 0.0;
+        for (k, it) in searched.iterates.iter().enumerate() {
+            kernel::check_basin(it, &kernel::Limits::default())
+                .unwrap_or_else(|e| panic!("{name}: iterate {k} rejected: {e}"));
+            let v = volume(it);
+            assert!(v > last, "{name}: iterate {k} volume {v} ≤ previous {last}");
+            last = v;
+        }
+        assert!(
+            volume(&searched.certificate) >= volume(&fixed.certificate),
+            "{name}: searched basin smaller than the fixed-P one"
+        );
+    }
+}
+
+/// The benchmark cubic: the Lyapunov-equation P certifies area 1.52; the shape search ≥ 3.8.
+#[test]
+fn shape_search_on_the_planar_cubic_reaches_area_3_8() {
+    use safeswitch::basin::{ShapeSearch, volume};
+    use safeswitch::expr::{parse_map, parse_vector};
+    let (map, z, _) = safeswitch::examples::find("planar-cubic").unwrap();
+    let map = parse_map(map).unwrap();
+    let z = parse_vector(z).unwrap();
+    let fixed = certify_basin(
+        &map,
+        &z,
+        &BasinOptions {
+            shape: ShapeSearch::Fixed,
+            ..BasinOptions::default()
+        },
+    )
+    .unwrap();
+    let searched = certify_basin(&map, &z, &BasinOptions::default()).unwrap();
+    let (a0, a1) = (volume(&fixed.certificate), volume(&searched.certificate));
+    assert!((1.50..1.55).contains(&a0), "Lyapunov-equation area {a0}");
+    assert!(a1 >= 3.8, "searched area {a1} < 3.8");
+    // the area formula against the certificate's own numbers: π c / √det P
+    let p = &searched.certificate.lyapunov;
+    let det = to_f64(&p[0][0]) * to_f64(&p[1][1]) - to_f64(&p[0][1]).powi(2);
+    let direct = std::f64::consts::PI * to_f64(searched.level()) / det.sqrt();
+    assert!((direct - a1).abs() < 1e-12 * a1);
+}
+
+/// With a box, the searched ellipsoid stays inside it (c·(P⁻¹)ᵢᵢ ≤ wᵢ²) and is no smaller than
+/// the level-only basin in the same box.
+#[test]
+fn shape_search_respects_the_box() {
+    use safeswitch::basin::{ShapeSearch, volume};
+    use safeswitch::expr::{parse_map, parse_vector};
+    let (map, z, _) = safeswitch::examples::find("planar-cubic").unwrap();
+    let map = parse_map(map).unwrap();
+    let z = parse_vector(z).unwrap();
+    let w = vec![0.5, 0.9];
+    let opts = BasinOptions {
+        within_box: Some(w.clone()),
+        ..BasinOptions::default()
+    };
+    let fixed = certify_basin(
+        &map,
+        &z,
+        &BasinOptions {
+            shape: ShapeSearch::Fixed,
+            ..opts.clone()
+        },
+    )
+    .unwrap();
+    let searched = certify_basin(&map, &z, &opts).unwrap();
+    assert!(searched.iterates.len() > 1, "the box leaves room to grow");
+    assert!(volume(&searched.certificate) > volume(&fixed.certificate));
+    for it in &searched.iterates {
+        let p = &it.lyapunov;
+        let (a, b, c) = (to_f64(&p[0][0]), to_f64(&p[0][1]), to_f64(&p[1][1]));
+        let det = a * c - b * b;
+        let (inv00, inv11) = (c / det, a / det);
+        let level = to_f64(&it.level);
+        assert!(
+            level * inv00 <= w[0] * w[0] * (1.0 + 1e-9),
+            "leaves the box in x0"
+        );
+        assert!(
+            level * inv11 <= w[1] * w[1] * (1.0 + 1e-9),
+            "leaves the box in x1"
+        );
+    }
+}

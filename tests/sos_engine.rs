@@ -100,6 +100,7 @@ fn infeasible_program_names_the_status() {
         constant: Polynomial::constant(1, 1.0),
         scalar_terms: vec![],
         gram_terms: vec![(q, Polynomial::constant(1, 1.0))],
+        composed_terms: vec![],
     });
     match prog.solve() {
         Err(SolveError::Status { status }) => assert!(status.contains("Infeasible"), "{status}"),
@@ -118,6 +119,7 @@ fn nonfinite_data_is_refused_before_solving() {
         ),
         scalar_terms: vec![],
         gram_terms: vec![(q, Polynomial::constant(1, -1.0))],
+        composed_terms: vec![],
     });
     assert!(matches!(prog.solve(), Err(SolveError::NonFinite(_))));
 }

@@ -72,6 +72,7 @@ pub fn sos_lower_bound(p: &Polynomial<BigRational>) -> Result<LowerBound, SosErr
         constant: pf.clone(),
         scalar_terms: vec![(gamma, minus_one.clone())],
         gram_terms: vec![(q, minus_one.clone())],
+        composed_terms: vec![],
     });
     prog.minimize(gamma, -1.0);
     let sol = prog.solve()?;
@@ -103,6 +104,7 @@ pub fn sos_lower_bound(p: &Polynomial<BigRational>) -> Result<LowerBound, SosErr
             constant: pf.sub(&one.scale(&to_f64(&g))),
             scalar_terms: vec![],
             gram_terms: vec![(q, minus_one.clone())],
+            composed_terms: vec![],
         });
         let Ok(sol) = prog.solve() else { continue };
         let target = p.sub(&Polynomial::constant(n, g.clone()));

@@ -31,12 +31,23 @@ pub struct ScalarVar(pub usize);
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct GramVar(pub usize);
 
-/// One polynomial identity `constant + Σ t·p + Σ h·(mᵀQm) ≡ 0`.
+/// One polynomial identity `constant + Σ t·p + Σ h·(mᵀQm) + Σ h·(uᵀQu) ≡ 0`.
 #[derive(Clone, Debug)]
 pub struct Identity {
     pub constant: Polynomial<f64>,
     pub scalar_terms: Vec<(ScalarVar, Polynomial<f64>)>,
     pub gram_terms: Vec<(GramVar, Polynomial<f64>)>,
+    /// `h(x)·u(x)ᵀ Q u(x)` with the block's basis monomials replaced by the polynomials `u`
+    /// (one per basis element), e.g. `V∘ρ = ρᵀPρ` when `P` is a decision variable.
+    pub composed_terms: Vec<(GramVar, Polynomial<f64>, Vec<Polynomial<f64>>)>,
+}
+
+/// A decision variable's entry, for linear equalities and objectives.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Entry {
+    Scalar(ScalarVar),
+    /// Entry `(i, j)` of a Gram block (either order: the block is symmetric).
+    Gram(GramVar, usize, usize),
 }
 
 /// A sum-of-squares program (see the module documentation).
@@ -47,6 +58,10 @@ pub struct SosProgram {
     grams: Vec<Vec<Monomial>>,
     identities: Vec<Identity>,
     objective: Vec<f64>,
+    /// Linear objective terms on Gram entries.
+    gram_objective: Vec<(Entry, f64)>,
+    /// Linear equalities `Σ a·entry = b`.
+    linear: Vec<(Vec<(Entry, f64)>, f64)>,
     margin: Option<ScalarVar>,
 }
 
@@ -89,6 +104,8 @@ impl SosProgram {
             grams: Vec::new(),
             identities: Vec::new(),
             objective: Vec::new(),
+            gram_objective: Vec::new(),
+            linear: Vec::new(),
             margin: None,
         }
     }
@@ -121,6 +138,36 @@ impl SosProgram {
     /// Minimise `Σ weight·t` (call repeatedly to add terms).
     pub fn minimize(&mut self, v: ScalarVar, weight: f64) {
         self.objective[v.0] += weight;
+    }
+
+    /// Adds `weight·entry` to the objective (a Gram entry `(i, j)` with `i ≠ j` counts once:
+    /// `tr(WQ)` needs `W_ij` on `(i, j)` and `W_ji` on `(j, i)`).
+    pub fn minimize_entry(&mut self, e: Entry, weight: f64) {
+        match e {
+            Entry::Scalar(v) => self.objective[v.0] += weight,
+            Entry::Gram(..) => self.gram_objective.push((e, weight)),
+        }
+    }
+
+    /// Requires `Σ a·entry = rhs`.
+    pub fn add_linear(&mut self, terms: Vec<(Entry, f64)>, rhs: f64) {
+        self.linear.push((terms, rhs));
+    }
+
+    /// The column of an entry and the factor that turns the entry's value into the column's
+    /// (svec stores `√2·Q_ij` off the diagonal).
+    fn column(&self, offsets: &[usize], e: Entry) -> (usize, f64) {
+        match e {
+            Entry::Scalar(v) => (v.0, 1.0),
+            Entry::Gram(g, i, j) => (
+                offsets[g.0] + svec_index(i, j),
+                if i == j {
+                    1.0
+                } else {
+                    std::f64::consts::FRAC_1_SQRT_2
+                },
+            ),
+        }
     }
 
     /// Require `Q_g − τI ⪰ 0` for every block, with `τ` the given scalar.
@@ -193,6 +240,32 @@ impl SosProgram {
                     }
                 }
             }
+            for (g, h, u) in &id.composed_terms {
+                let basis = &self.grams[g.0];
+                if u.len() != basis.len() {
+                    return Err(SolveError::Setup(format!(
+                        "identity {k}: {} polynomials for a block of size {}",
+                        u.len(),
+                        basis.len()
+                    )));
+                }
+                if !h.is_finite() || u.iter().any(|p| !p.is_finite()) {
+                    return Err(SolveError::NonFinite(format!("identity {k}")));
+                }
+                for c in 0..u.len() {
+                    let hu = h.mul(&u[c]);
+                    for r in 0..=c {
+                        let col = offsets[g.0] + svec_index(r, c);
+                        for (beta, v) in hu.mul(&u[r]).terms() {
+                            *index
+                                .entry(beta.clone())
+                                .or_default()
+                                .entry(col)
+                                .or_insert(0.0) += *v * svec_scale(r, c);
+                        }
+                    }
+                }
+            }
             for (m, coeffs) in index {
                 for (col, v) in coeffs {
                     if v != 0.0 {
@@ -204,6 +277,25 @@ impl SosProgram {
                 b.push(rhs.get(&m).copied().unwrap_or(0.0));
                 row += 1;
             }
+        }
+        for (k, (terms, rhs)) in self.linear.iter().enumerate() {
+            let mut coeffs: BTreeMap<usize, f64> = BTreeMap::new();
+            for &(e, a) in terms {
+                let (col, f) = self.column(&offsets, e);
+                *coeffs.entry(col).or_insert(0.0) += a * f;
+            }
+            if !rhs.is_finite() {
+                return Err(SolveError::NonFinite(format!("linear equality {k}")));
+            }
+            for (col, v) in coeffs {
+                if v != 0.0 {
+                    rows.push(row);
+                    cols.push(col);
+                    vals.push(v);
+                }
+            }
+            b.push(*rhs);
+            row += 1;
         }
         let n_eq = row;
 
@@ -261,6 +353,11 @@ impl SosProgram {
         let p = CscMatrix::zeros((ncols, ncols));
         let mut q = vec![0.0; ncols];
         q[..self.objective.len()].copy_from_slice(&self.objective);
+        for &(e, w) in &self.gram_objective {
+            let (col, f) = self.column(&offsets, e);
+            // tr(WQ) counts an off-diagonal (i, j) twice: w·Q_ij here is one of them
+            q[col] += w * f;
+        }
 
         let settings = DefaultSettingsBuilder::default()
             .verbose(false)
