@@ -42,6 +42,69 @@ pub struct BodyInfo {
     pub evidence: Value,
 }
 
+/// Characters no string in a certificate may contain, because a terminal would act on them
+/// rather than show them: every control character (`char::is_control`: C0, DEL, C1 — newline
+/// and ESC included), the line and paragraph separators U+2028/U+2029, and the bidirectional
+/// embeddings, overrides and isolates U+202A–U+202E, U+2066–U+2069.
+pub fn is_forbidden_char(c: char) -> bool {
+    c.is_control()
+        || matches!(c, '\u{2028}' | '\u{2029}' | '\u{202A}'..='\u{202E}' | '\u{2066}'..='\u{2069}')
+}
+
+/// `s` with every [`is_forbidden_char`] written as its Rust escape (`\n`, `\u{1b}`, …), for
+/// printing text that came from a file.
+pub fn escape_forbidden(s: &str) -> String {
+    let mut out = String::with_capacity(s.len());
+    for c in s.chars() {
+        if is_forbidden_char(c) {
+            if c.escape_debug().len() > 1 {
+                out.extend(c.escape_debug());
+            } else {
+                // escape_debug leaves this one as it is: write the \u{…} form
+                out.extend(c.escape_unicode());
+            }
+        } else {
+            out.push(c);
+        }
+    }
+    out
+}
+
+/// Refuses a string holding an [`is_forbidden_char`], naming the field and the character.
+fn check_text(s: &str, path: &str) -> Result<(), BodyError> {
+    match s.chars().position(is_forbidden_char) {
+        None => Ok(()),
+        Some(i) => {
+            let c = s.chars().nth(i).unwrap_or('\0');
+            Err(err(
+                path,
+                format!(
+                    "the string contains the control or bidirectional character {} at character {i}; \
+                     certificate strings may not contain control characters",
+                    c.escape_unicode()
+                ),
+            ))
+        }
+    }
+}
+
+/// Every string (and object key) inside an uninterpreted value, checked by [`check_text`].
+fn check_texts(v: &Value, path: &str) -> Result<(), BodyError> {
+    match v {
+        Value::String(s) => check_text(s, path),
+        Value::Array(a) => a
+            .iter()
+            .enumerate()
+            .try_for_each(|(i, x)| check_texts(x, &format!("{path}[{i}]"))),
+        Value::Object(m) => m.iter().try_for_each(|(k, x)| {
+            let at = format!("{path}.{}", escape_forbidden(k));
+            check_text(k, &at)?;
+            check_texts(x, &at)
+        }),
+        _ => Ok(()),
+    }
+}
+
 fn err(path: &str, why: impl Into<String>) -> BodyError {
     BodyError {
         path: path.to_string(),
@@ -98,7 +161,9 @@ impl Reader<'_> {
     }
 
     fn string<'v>(&self, v: &'v Value, path: &str) -> Result<&'v str, BodyError> {
-        v.as_str().ok_or_else(|| err(path, "expected a string"))
+        let s = v.as_str().ok_or_else(|| err(path, "expected a string"))?;
+        check_text(s, path)?;
+        Ok(s)
     }
 
     /// A rational in lowest terms: `-?D(/D)?`, no leading zeros, positive denominator ≠ 1.
@@ -256,7 +321,7 @@ impl Reader<'_> {
         if name.is_empty() || name.len() > 200 {
             return Err(err(
                 &format!("{path}.name"),
-                "names must have 1..=200 characters",
+                "names must have 1..=200 bytes (UTF-8)",
             ));
         }
         let fixed_point = self.rationals(
@@ -416,5 +481,49 @@ pub fn read_body(
         settings: r.field(top, "body", "settings")?.clone(),
         evidence: top.get("evidence").cloned().unwrap_or(Value::Null),
     };
+    check_texts(&info.model, "model")?;
+    check_texts(&info.settings, "settings")?;
+    check_texts(&info.evidence, "evidence")?;
     Ok((cert, info))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn forbidden_characters() {
+        for c in [
+            '\n', '\r', '\t', '\u{1b}', '\u{7f}', '\u{85}', '\u{2028}', '\u{2029}',
+        ] {
+            assert!(is_forbidden_char(c), "{c:?}");
+        }
+        for c in '\u{202A}'..='\u{202E}' {
+            assert!(is_forbidden_char(c), "{c:?}");
+        }
+        for c in '\u{2066}'..='\u{2069}' {
+            assert!(is_forbidden_char(c), "{c:?}");
+        }
+        for c in ['a', ' ', '≤', '̇', 'é', '\u{2065}', '\u{202F}'] {
+            assert!(!is_forbidden_char(c), "{c:?}");
+        }
+        let e = escape_forbidden("G\n\u{1b}[8m N0 ≤ 1000\u{202E}");
+        assert_eq!(e, "G\\n\\u{1b}[8m N0 ≤ 1000\\u{202e}");
+        assert!(!e.chars().any(is_forbidden_char));
+    }
+
+    #[test]
+    fn strings_in_uninterpreted_values_are_checked_with_their_path() {
+        let v = serde_json::json!({"a": [1, {"b": "ok", "c": "x\u{1b}y"}]});
+        let e = check_texts(&v, "model").unwrap_err();
+        assert_eq!(e.path, "model.a[1].c");
+        let v = serde_json::json!({"k\u{2066}": 1});
+        assert!(
+            check_texts(&v, "evidence")
+                .unwrap_err()
+                .path
+                .starts_with("evidence.k")
+        );
+        assert!(check_texts(&serde_json::json!({"a": ["fine", 2, null]}), "x").is_ok());
+    }
 }

@@ -19,6 +19,7 @@ pub mod envelope;
 pub mod limits;
 pub mod poly;
 pub mod psd;
+pub mod read;
 pub mod sos;
 pub mod switching;
 pub mod verify;
@@ -29,6 +30,7 @@ pub use envelope::{
 pub use limits::Limits;
 pub use poly::{Exponents, Poly};
 pub use psd::{PsdError, check_pd, check_psd, check_symmetric};
+pub use read::{MAX_KEY_FILE_BYTES, read_file_bounded};
 pub use sos::{
     BasinCertificate, Gram, KernelError, check_basin, check_equal, check_gram, check_lower_bound,
     check_sos,

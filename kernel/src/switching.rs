@@ -383,8 +383,17 @@ pub fn check_switching(
             error,
         })?;
         // s ≥ 0 and s² ≥ λ c_p L ⇒ s ≥ √(λ c_p L).
-        if s.is_negative() || s * s < lambda * &levels[k] * l {
-            return Err(range(&ctx, format!("s = {s} is not ≥ √(λ·c·L)")));
+        if s.is_negative() {
+            return Err(range(
+                &ctx,
+                format!("s_p = {s} is negative: the obligation s_p ≥ 0 fails"),
+            ));
+        }
+        if s * s < lambda * &levels[k] * l {
+            return Err(range(
+                &ctx,
+                format!("s_p = {s}: the obligation s_p² ≥ λ·c_p·L_p (s_p ≥ √(λ·c_p·L_p)) fails"),
+            ));
         }
         let a = BigRational::from_integer(BigInt::from(2)) * s * &d.delta + l * &d.delta * &d.delta;
         if a > alpha {

@@ -1,7 +1,14 @@
 //! `safeswitch-check CERT PUBKEY`: checks a safeswitch certificate with nothing but the kernel.
 //! Exit status 0 iff the signature and every exact claim hold.
+//!
+//! Both files are read with a bound (`read_file_bounded`): the certificate up to the
+//! envelope limit, the key up to 4 KiB; FIFOs, devices and directories are refused by name.
 
-use safeswitch_kernel::{Limits, envelope::parse_public_key, verify::verify_envelope};
+use safeswitch_kernel::{
+    Limits, MAX_ENVELOPE_BYTES, MAX_KEY_FILE_BYTES, body::escape_forbidden,
+    envelope::parse_public_key, read_file_bounded, verify::verify_envelope,
+};
+use std::path::Path;
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
@@ -10,9 +17,10 @@ fn main() {
         std::process::exit(2);
     }
     let run = || -> Result<String, String> {
-        let cert = std::fs::read(&args[1]).map_err(|e| format!("cannot read {}: {e}", args[1]))?;
-        let key_text = std::fs::read_to_string(&args[2])
-            .map_err(|e| format!("cannot read {}: {e}", args[2]))?;
+        let cert = read_file_bounded(Path::new(&args[1]), MAX_ENVELOPE_BYTES as u64)?;
+        let key_bytes = read_file_bounded(Path::new(&args[2]), MAX_KEY_FILE_BYTES)?;
+        let key_text = String::from_utf8(key_bytes)
+            .map_err(|_| format!("{}: public key file: not UTF-8 text", args[2]))?;
         let key = parse_public_key(&key_text).map_err(|e| format!("{}: {e}", args[2]))?;
         let v = verify_envelope(&cert, &key, &Limits::default()).map_err(|e| e.to_string())?;
         Ok(v.claims.statement())
@@ -20,7 +28,7 @@ fn main() {
     match run() {
         Ok(s) => println!("VERIFIED\n{s}"),
         Err(e) => {
-            eprintln!("REJECTED: {e}");
+            eprintln!("REJECTED: {}", escape_forbidden(&e));
             std::process::exit(1);
         }
     }
