@@ -26,7 +26,11 @@ fn main() {
         Ok(v.claims.statement())
     };
     match run() {
-        Ok(s) => println!("VERIFIED\n{s}"),
+        Ok(s) => {
+            // a closed stdout (`| head`) is not a reason to panic
+            use std::io::Write;
+            let _ = writeln!(std::io::stdout(), "VERIFIED\n{s}");
+        }
         Err(e) => {
             eprintln!("REJECTED: {}", escape_forbidden(&e));
             std::process::exit(1);
