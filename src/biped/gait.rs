@@ -287,10 +287,13 @@ impl GaitFile {
     }
 
     pub fn load(path: &Path) -> Result<Self, GaitError> {
-        let text = std::fs::read_to_string(path).map_err(|source| GaitError::Io {
-            path: path.display().to_string(),
-            source,
-        })?;
+        let text =
+            crate::io::read_bounded_text(path, crate::io::MAX_MODEL_BYTES).map_err(|source| {
+                GaitError::Io {
+                    path: path.display().to_string(),
+                    source,
+                }
+            })?;
         Self::parse(&text)
     }
 

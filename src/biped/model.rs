@@ -69,7 +69,7 @@ impl Biped {
     }
 
     pub fn load(path: &Path) -> Result<Self, BipedError> {
-        let text = std::fs::read_to_string(path)
+        let text = crate::io::read_bounded_text(path, crate::io::MAX_MODEL_BYTES)
             .map_err(|e| BipedError::Structure(format!("cannot read {}: {e}", path.display())))?;
         Self::from_urdf_str(&text)
     }

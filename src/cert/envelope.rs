@@ -228,18 +228,20 @@ pub fn write_secret_new(path: &Path, bytes: &[u8]) -> Result<(), KeyError> {
 }
 
 fn read_key_text(path: &Path) -> Result<String, KeyError> {
-    std::fs::read_to_string(path).map_err(|source| match source.kind() {
-        std::io::ErrorKind::NotFound => KeyError::NotFound {
-            path: path.to_path_buf(),
-        },
-        std::io::ErrorKind::InvalidData => KeyError::Malformed {
-            path: path.to_path_buf(),
-            why: "not UTF-8 text".to_string(),
-        },
-        _ => KeyError::Io {
-            path: path.to_path_buf(),
-            source,
-        },
+    crate::io::read_bounded_text(path, crate::io::MAX_KEY_BYTES).map_err(|source| {
+        match source.kind() {
+            std::io::ErrorKind::NotFound => KeyError::NotFound {
+                path: path.to_path_buf(),
+            },
+            std::io::ErrorKind::InvalidData => KeyError::Malformed {
+                path: path.to_path_buf(),
+                why: "not UTF-8 text".to_string(),
+            },
+            _ => KeyError::Io {
+                path: path.to_path_buf(),
+                source,
+            },
+        }
     })
 }
 

@@ -25,9 +25,11 @@ impl Model {
 
     /// Load a model from a URDF file.
     pub fn from_urdf_file(p: &Path) -> Result<Model, ModelError> {
-        let s = std::fs::read_to_string(p).map_err(|source| ModelError::Io {
-            path: p.display().to_string(),
-            source,
+        let s = crate::io::read_bounded_text(p, crate::io::MAX_MODEL_BYTES).map_err(|source| {
+            ModelError::Io {
+                path: p.display().to_string(),
+                source,
+            }
         })?;
         Model::from_urdf_str(&s)
     }
