@@ -5,6 +5,7 @@ use clap::{Parser, Subcommand};
 use num_rational::BigRational;
 use safeswitch::basin::{BasinOptions, certify_basin};
 use safeswitch::expr::{parse_map, parse_vector};
+use safeswitch::io::{shown, shown_path};
 use safeswitch::rational::to_f64;
 use safeswitch_kernel as kernel;
 use serde_json::json;
@@ -198,7 +199,7 @@ struct RoaArgs {
 
 fn main() {
     let cli = Cli::parse();
-    let result = match cli.command {
+    let result = check_outputs(&cli.command).and_then(|()| match cli.command {
         Command::Roa(args) => roa(args),
         Command::Simulate(args) => simulate(args),
         Command::Keygen { out } => keygen(&out),
@@ -211,11 +212,44 @@ fn main() {
             }
             Ok(())
         }
-    };
+    });
     if let Err(e) = result {
-        eprintln!("error: {e:#}");
+        eprintln!("error: {}", error_message(&e));
         std::process::exit(1);
     }
+}
+
+/// The error and its causes, each said once: a cause whose text the message already holds
+/// (an error that prints its source and also returns it as its source) is not repeated.
+/// Control characters from user-given text are escaped; line breaks are kept (a TOML parse
+/// error is several lines).
+fn error_message(e: &anyhow::Error) -> String {
+    let mut msg = e.to_string();
+    for cause in e.chain().skip(1) {
+        let c = cause.to_string();
+        if !msg.contains(&c) {
+            msg.push_str(": ");
+            msg.push_str(&c);
+        }
+    }
+    msg.split('\n').map(shown).collect::<Vec<_>>().join("\n")
+}
+
+/// Every output path of `cmd` is checked before any work: its directory exists and is
+/// writable (so an unwritable `--out` is not found after the whole computation).
+fn check_outputs(cmd: &Command) -> Result<()> {
+    let outs: Vec<&std::path::Path> = match cmd {
+        Command::Keygen { out } => vec![out],
+        Command::Certify(a) => vec![&a.out],
+        Command::Roa(a) => a.out.iter().map(PathBuf::as_path).collect(),
+        Command::Simulate(a) => a.out.iter().chain(&a.svg).map(PathBuf::as_path).collect(),
+        Command::Biped(BipedCommand::Design { out, .. }) => vec![out],
+        _ => vec![],
+    };
+    for out in outs {
+        safeswitch::io::check_output_dir(out).map_err(anyhow::Error::msg)?;
+    }
+    Ok(())
 }
 
 fn rationals(v: &[BigRational]) -> Vec<String> {
@@ -305,10 +339,34 @@ fn roa(args: RoaArgs) -> Result<()> {
         let mut bytes = serde_json::to_vec_pretty(&doc)?;
         bytes.push(b'\n');
         safeswitch::io::write_atomic(out, &bytes)
-            .with_context(|| format!("cannot write {}", out.display()))?;
-        println!("wrote {}", out.display());
+            .with_context(|| format!("cannot write {}", shown_path(out)))?;
+        println!("wrote {}", shown_path(out));
     }
     Ok(())
+}
+
+/// A library file, read with a bound; names with control characters (which the kernel would
+/// refuse in the certificate) are refused here, before any work, shown escaped.
+fn load_library(path: &std::path::Path) -> Result<safeswitch::library::Library> {
+    let bytes = safeswitch::io::read_bounded(path, safeswitch::io::MAX_MODEL_BYTES)
+        .with_context(|| format!("cannot read {}", shown_path(path)))?;
+    let lib = safeswitch::library::parse(&bytes, &shown_path(path))?;
+    let bad = |s: &str| s.chars().any(kernel::body::is_forbidden_char);
+    if bad(&lib.name) {
+        bail!(
+            "{}: the library name \"{}\" contains a control character (names may not)",
+            shown_path(path),
+            shown(&lib.name)
+        );
+    }
+    if let Some(p) = lib.primitives.iter().find(|p| bad(&p.name)) {
+        bail!(
+            "{}: the primitive name \"{}\" contains a control character (names may not)",
+            shown_path(path),
+            shown(&p.name)
+        );
+    }
+    Ok(lib)
 }
 
 /// `cert.json` → `cert.pub`.
@@ -323,8 +381,8 @@ fn keygen(out: &std::path::Path) -> Result<()> {
     let id = kernel::envelope::key_id(&key.verifying_key().to_bytes());
     println!(
         "wrote secret key {} (mode 0600) and public key {}",
-        out.display(),
-        pub_path.display()
+        shown_path(out),
+        shown_path(&pub_path)
     );
     println!("key id {id}");
     Ok(())
@@ -342,7 +400,7 @@ fn certify(args: CertifyArgs) -> Result<()> {
         None => (generate_key(), true),
     };
     let (lib, biped_lib) = match &args.library {
-        Some(l) => (safeswitch::library::load(l)?, None),
+        Some(l) => (load_library(l)?, None),
         None => {
             println!(
                 "no --library given: certifying the built-in biped library (models/biped3d.urdf, \
@@ -366,15 +424,15 @@ fn certify(args: CertifyArgs) -> Result<()> {
         .context("the kernel rejected the certificate just produced (a producer bug)")?;
     let pub_path = pub_beside(&args.out);
     safeswitch::io::write_atomic(&args.out, &envelope)
-        .with_context(|| format!("cannot write {}", args.out.display()))?;
+        .with_context(|| format!("cannot write {}", shown_path(&args.out)))?;
     safeswitch::io::write_atomic(
         &pub_path,
         kernel::envelope::format_public_key(&public).as_bytes(),
     )
-    .with_context(|| format!("cannot write {}", pub_path.display()))?;
+    .with_context(|| format!("cannot write {}", shown_path(&pub_path)))?;
 
     let k = &c.claims;
-    println!("library: {} (sha256 {})", lib.name, lib.sha256);
+    println!("library: {} (sha256 {})", shown(&lib.name), lib.sha256);
     println!();
     println!(
         "{:<14} {:>24} {:>28} {:>10} {:>14} {:>12}",
@@ -390,7 +448,7 @@ fn certify(args: CertifyArgs) -> Result<()> {
         let e = fmt_eigenvalues(&c.floats.eigenvalues[i]);
         println!(
             "{:<14} {:>24} {:>28} {:>10} {:>14.6} {:>12}",
-            k.names[i],
+            shown(&k.names[i]),
             format!("({})", z.join(", ")),
             e.join(", "),
             b.certificate.decay.to_string(),
@@ -462,7 +520,11 @@ fn certify(args: CertifyArgs) -> Result<()> {
         }
     }
     println!();
-    println!("wrote {} and {}", args.out.display(), pub_path.display());
+    println!(
+        "wrote {} and {}",
+        shown_path(&args.out),
+        shown_path(&pub_path)
+    );
     if ephemeral {
         println!(
             "signed with an ephemeral key, id {}",
@@ -485,6 +547,8 @@ fn verify_file(
     cert: &std::path::Path,
     pubkey: Option<&std::path::Path>,
 ) -> Result<kernel::verify::Verified> {
+    let bytes = safeswitch::io::read_bounded(cert, safeswitch::io::MAX_CERTIFICATE_BYTES)
+        .with_context(|| format!("cannot read the certificate {}", shown_path(cert)))?;
     let (key_path, pinned) = match pubkey {
         Some(p) => (p.to_path_buf(), true),
         None => (pub_beside(cert), false),
@@ -493,11 +557,10 @@ fn verify_file(
         println!(
             "note: no --pubkey given; using {} from beside the certificate. This shows the file is \
              self-consistent, not who made it — pass --pubkey with a key you trust.",
-            key_path.display()
+            shown_path(&key_path)
         );
     }
     let key = safeswitch::cert::envelope::read_public_key(&key_path)?;
-    let bytes = std::fs::read(cert).with_context(|| format!("cannot read {}", cert.display()))?;
     match kernel::verify::verify_envelope(&bytes, &key, &kernel::Limits::default()) {
         Ok(v) => {
             println!("VERIFIED (key id {})", kernel::envelope::key_id(&key));
@@ -667,15 +730,15 @@ fn simulate(args: SimulateArgs) -> Result<()> {
         }
         let title = format!(
             "{} — {} runs shown, F = {}",
-            args.cert.display(),
+            shown_path(&args.cert),
             traces.len(),
             factor
         );
         match sim::svg::figure(&sys, &traces, &title) {
             Some(svg) => {
                 safeswitch::io::write_atomic(path, svg.as_bytes())
-                    .with_context(|| format!("cannot write {}", path.display()))?;
-                println!("wrote {}", path.display());
+                    .with_context(|| format!("cannot write {}", shown_path(path)))?;
+                println!("wrote {}", shown_path(path));
             }
             None => println!("no figure: the state is not two-dimensional"),
         }
@@ -701,8 +764,8 @@ fn simulate(args: SimulateArgs) -> Result<()> {
         let mut bytes = serde_json::to_vec_pretty(&doc)?;
         bytes.push(b'\n');
         safeswitch::io::write_atomic(path, &bytes)
-            .with_context(|| format!("cannot write {}", path.display()))?;
-        println!("wrote {}", path.display());
+            .with_context(|| format!("cannot write {}", shown_path(path)))?;
+        println!("wrote {}", shown_path(path));
     }
     if inside && report.escapes > 0 {
         bail!(
@@ -750,7 +813,7 @@ fn load_biped(
 )> {
     use safeswitch::biped::{Biped, GaitFile};
     let biped = match &args.urdf {
-        Some(p) => Biped::load(p).with_context(|| format!("cannot use {}", p.display()))?,
+        Some(p) => Biped::load(p).with_context(|| format!("cannot use {}", shown_path(p)))?,
         None => Biped::builtin(),
     };
     let file = match &args.gaits {
@@ -897,12 +960,12 @@ fn leader_experiment(
     }
     let run_switch_gated = &run_switch;
     std::fs::create_dir_all(&args.figures)
-        .with_context(|| format!("cannot create {}", args.figures.display()))?;
+        .with_context(|| format!("cannot create {}", shown_path(&args.figures)))?;
     let write = |name: &str, text: String| -> Result<()> {
         let p = args.figures.join(name);
         safeswitch::io::write_atomic(&p, text.as_bytes())
-            .with_context(|| format!("cannot write {}", p.display()))?;
-        println!("wrote {}", p.display());
+            .with_context(|| format!("cannot write {}", shown_path(&p)))?;
+        println!("wrote {}", shown_path(&p));
         Ok(())
     };
     write(
@@ -971,7 +1034,10 @@ fn biped_truths(
         .iter()
         .map(|name| {
             let gait = gaits.iter().find(|g| &g.name == name).with_context(|| {
-                format!("the certificate's primitive `{name}` is not a built-in gait")
+                format!(
+                    "the certificate's primitive `{}` is not a built-in gait",
+                    shown(name)
+                )
             })?;
             Ok(safeswitch::sim::Truth(std::sync::Arc::new(
                 safeswitch::primitive::BipedGait {
@@ -1121,7 +1187,7 @@ fn biped(cmd: BipedCommand) -> Result<()> {
         BipedCommand::Dynamics { urdf, q, qd } => {
             let model = match &urdf {
                 Some(p) => safeswitch::rbd::Model::from_urdf_file(p)
-                    .with_context(|| format!("cannot use {}", p.display()))?,
+                    .with_context(|| format!("cannot use {}", shown_path(p)))?,
                 None => safeswitch::rbd::biped3d(),
             };
             let qv = parse_floats("--q", &q)?;
@@ -1154,8 +1220,8 @@ fn biped(cmd: BipedCommand) -> Result<()> {
             )
             .map_err(anyhow::Error::msg)?;
             safeswitch::io::write_atomic(&out, file.to_toml().as_bytes())
-                .with_context(|| format!("cannot write {}", out.display()))?;
-            println!("wrote {}", out.display());
+                .with_context(|| format!("cannot write {}", shown_path(&out)))?;
+            println!("wrote {}", shown_path(&out));
             Ok(())
         }
     }
