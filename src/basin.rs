@@ -56,6 +56,9 @@ pub struct BasinOptions {
     /// parallelotope, e.g. a box in whitened coordinates); caps the level at
     /// `min_i 1/(ℓᵢᵀP⁻¹ℓᵢ)`.
     pub within_region: Option<Vec<Vec<f64>>>,
+    /// An ellipse `{x : xᵀRx ≤ 1}` (`x = z − z*`, `R` symmetric positive definite) the basin
+    /// must stay inside (an elliptic sampled region); caps the level at `1/λmax(RP⁻¹)`.
+    pub within_ellipse: Option<Vec<Vec<f64>>>,
     /// Whether the shape `P` is searched too (V–s alternation), or only the level; a given
     /// `lyapunov` is always kept fixed.
     pub shape: ShapeSearch,
@@ -95,6 +98,7 @@ impl Default for BasinOptions {
             max_level: None,
             within_box: None,
             within_region: None,
+            within_ellipse: None,
             shape: ShapeSearch::default(),
         }
     }
@@ -476,7 +480,7 @@ impl LevelProgram {
         &self,
         sol: &LevelSolution,
         c: f64,
-        region: Option<&[Vec<f64>]>,
+        confinement: &Confinement,
         trust: f64,
     ) -> Result<DMatrix<f64>, SolveError> {
         let n = self.n;
@@ -520,7 +524,7 @@ impl LevelProgram {
         }
         // [[P, ℓ], [ℓᵀ, 1/c]] ⪰ 0  ⇔  c·ℓᵀP⁻¹ℓ ≤ 1
         let dummy = graded_basis(n, 0, 1);
-        for row in region.unwrap_or(&[]) {
+        for row in &confinement.rows {
             let m = prog.gram(dummy.clone());
             for a in 0..n {
                 for b in a..n {
@@ -532,6 +536,18 @@ impl LevelProgram {
                 prog.add_linear(vec![(Entry::Gram(m, a, n), 1.0)], row[a]);
             }
             prog.add_linear(vec![(Entry::Gram(m, n, n), 1.0)], 1.0 / c);
+        }
+        // {xᵀPx ≤ c} ⊆ {xᵀRx ≤ 1}  ⇔  P − cR ⪰ 0
+        if let Some(r) = &confinement.ellipse {
+            let e = prog.gram(lin.clone());
+            for a in 0..n {
+                for b in a..n {
+                    prog.add_linear(
+                        vec![(Entry::Gram(e, a, b), 1.0), (Entry::Gram(p, a, b), -1.0)],
+                        -c * r[(a, b)],
+                    );
+                }
+            }
         }
         for a in 0..n {
             for b in 0..n {
@@ -566,6 +582,62 @@ fn gamma_half_integer(x: f64) -> f64 {
         t += 1.0;
     }
     g
+}
+
+/// Where the basin must stay: `{x : |ℓᵢᵀx| ≤ 1 ∀i}` ∩ `{x : xᵀRx ≤ 1}`.
+#[derive(Clone, Debug, Default)]
+struct Confinement {
+    rows: Vec<Vec<f64>>,
+    ellipse: Option<DMatrix<f64>>,
+}
+
+impl Confinement {
+    fn new(options: &BasinOptions, n: usize) -> Result<Self, BasinError> {
+        let rows = region_rows(options, n)?.unwrap_or_default();
+        let ellipse = match &options.within_ellipse {
+            None => None,
+            Some(r) => {
+                if r.len() != n || r.iter().any(|row| row.len() != n) {
+                    return Err(BasinError::Dimension(format!(
+                        "the ellipse R must be {n}×{n}"
+                    )));
+                }
+                let m = DMatrix::from_fn(n, n, |i, j| 0.5 * (r[i][j] + r[j][i]));
+                if m.iter().any(|x| !x.is_finite()) || m.clone().cholesky().is_none() {
+                    return Err(BasinError::Dimension(
+                        "the ellipse R must be finite and positive definite".into(),
+                    ));
+                }
+                Some(m)
+            }
+        };
+        Ok(Confinement { rows, ellipse })
+    }
+
+    /// The largest level `c` with `{xᵀPx ≤ c}` inside: `min(min_i 1/(ℓᵢᵀP⁻¹ℓᵢ), 1/λmax(RP⁻¹))`.
+    fn cap(&self, p: &DMatrix<f64>) -> Result<Option<f64>, BasinError> {
+        let mut cap = region_cap(p, Some(&self.rows))?.filter(|_| !self.rows.is_empty());
+        if let Some(r) = &self.ellipse {
+            let g = p
+                .clone()
+                .cholesky()
+                .ok_or_else(|| BasinError::LyapunovNotPd("Cholesky factorisation failed".into()))?
+                .l();
+            let gi = g
+                .try_inverse()
+                .ok_or_else(|| BasinError::LyapunovNotPd("P is singular".into()))?;
+            let m = &gi * r * gi.transpose();
+            let m = (&m + m.transpose()) * 0.5;
+            let top = m
+                .symmetric_eigenvalues()
+                .iter()
+                .copied()
+                .fold(f64::MIN, f64::max);
+            let c = 1.0 / top;
+            cap = Some(cap.map_or(c, |x: f64| x.min(c)));
+        }
+        Ok(cap)
+    }
 }
 
 /// The region rows `ℓᵢ` (the region is `{x : |ℓᵢᵀx| ≤ 1}`), from a box and/or given rows.
@@ -762,7 +834,7 @@ pub fn certify_basin(
             spectral_radius: radius,
         });
     }
-    let rows = region_rows(options, n)?;
+    let confinement = Confinement::new(options, n)?;
 
     // Lyapunov matrix.
     let lyapunov = match &options.lyapunov {
@@ -815,7 +887,7 @@ pub fn certify_basin(
         decay.clone(),
         options.multiplier_half_degree,
     );
-    let cap = region_cap(&p_f, rows.as_deref())?;
+    let cap = confinement.cap(&p_f)?;
     let cap = match (options.max_level, cap) {
         (Some(a), Some(b)) => Some(a.min(b)),
         (a, b) => a.or(b),
@@ -847,7 +919,7 @@ pub fn certify_basin(
     {
         for _ in 0..max_iterations {
             let c = to_f64(&certificate.level);
-            let Ok(p_next) = problem.shape_step(&solution, c, rows.as_deref(), 0.25) else {
+            let Ok(p_next) = problem.shape_step(&solution, c, &confinement, 0.25) else {
                 break;
             };
             let Ok((lyap, scale)) = normalised_rational(&p_next) else {
@@ -869,7 +941,7 @@ pub fn certify_basin(
                 decay.clone(),
                 options.multiplier_half_degree,
             );
-            let cap = region_cap(&p_next, rows.as_deref())?.map(|x| x * (1.0 - 1e-9));
+            let cap = confinement.cap(&p_next)?.map(|x| x * (1.0 - 1e-9));
             let cap = match (options.max_level.map(|m| m / scale), cap) {
                 (Some(a), Some(b)) => Some(a.min(b)),
                 (a, b) => a.or(b),

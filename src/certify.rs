@@ -1,11 +1,11 @@
 //! The certify pipeline for a primitive library: basins, then the switching bounds, then the
 //! exact certificate (checked by the kernel before it is returned).
 
-use crate::basin::{Basin, BasinError, BasinOptions, certify_basin};
+use crate::basin::{Basin, BasinError, BasinOptions, ShapeSearch, certify_basin};
 use crate::bounds::{
     BoundsError, Lyapunov, certify_pair, lambda_max_bound, omega_float, r_star_float, sqrt_upper,
 };
-use crate::library::{Kappa, Library};
+use crate::library::{Kappa, Library, LyapunovMode};
 use crate::rational::{simplest_in_interval, simplest_within, to_f64};
 use num_bigint::BigInt;
 use num_rational::BigRational;
@@ -82,27 +82,104 @@ fn jacobian_eigenvalues(map: &[crate::poly::Polynomial<Q>], z: &[Q]) -> Vec<(f64
         .collect()
 }
 
-/// Certifies a library (see ARCHITECTURE §4).
-#[allow(clippy::needless_range_loop)] // pairs (p, q) index several parallel arrays
-pub fn certify_library(lib: &Library) -> Result<Certified, CertifyError> {
-    // 1. Basins.
-    let mut basins = Vec::new();
-    for p in &lib.primitives {
-        let options = BasinOptions {
-            decay: p.decay.clone().or_else(|| lib.settings.decay.clone()),
-            lyapunov: p.lyapunov.clone(),
-            rel_tol: lib.settings.rel_tol,
-            within_box: p.within_box.clone(),
-            ..BasinOptions::default()
-        };
-        let b = certify_basin(&p.map, &p.fixed_point, &options).map_err(|source| {
-            CertifyError::Basin {
+/// Every primitive's basin, with `common` (if given) as the Lyapunov matrix of those that do not
+/// fix their own, and the shape searched or not.
+fn basins_with(
+    lib: &Library,
+    common: Option<&Vec<Vec<Q>>>,
+    shape: ShapeSearch,
+) -> Result<Vec<Basin>, CertifyError> {
+    lib.primitives
+        .iter()
+        .map(|p| {
+            let options = BasinOptions {
+                decay: p.decay.clone().or_else(|| lib.settings.decay.clone()),
+                lyapunov: p.lyapunov.clone().or_else(|| common.cloned()),
+                rel_tol: lib.settings.rel_tol,
+                within_box: p.within_box.clone(),
+                within_ellipse: p.within_ellipse.clone(),
+                shape,
+                ..BasinOptions::default()
+            };
+            certify_basin(&p.map, &p.fixed_point, &options).map_err(|source| CertifyError::Basin {
                 primitive: p.name.clone(),
                 source,
+            })
+        })
+        .collect()
+}
+
+/// The better of two certifications: larger N̄0, then smaller N̄a, then larger δ.
+fn better(a: &Certified, b: &Certified) -> bool {
+    let (x, y) = (&a.claims, &b.claims);
+    let na = |c: &VerifiedClaims| Q::new(c.na_num.into(), c.na_den.max(1).into());
+    (x.n0, std::cmp::Reverse(na(x)), &x.delta) > (y.n0, std::cmp::Reverse(na(y)), &y.delta)
+}
+
+/// Certifies a library (see ARCHITECTURE §4), choosing the Lyapunov matrices as its settings
+/// say ([`LyapunovMode`]).
+pub fn certify_library(lib: &Library) -> Result<Certified, CertifyError> {
+    let each = || -> Result<Certified, CertifyError> {
+        certify_basins(lib, basins_with(lib, None, ShapeSearch::default())?)
+    };
+    let equation = || -> Result<Certified, CertifyError> {
+        certify_basins(lib, basins_with(lib, None, ShapeSearch::Fixed)?)
+    };
+    // one P for all: each candidate (a primitive's searched or Lyapunov-equation P) in turn
+    let common = |seeds: &[&Certified]| -> Result<Certified, CertifyError> {
+        let mut candidates: Vec<Vec<Vec<Q>>> = Vec::new();
+        for c in seeds {
+            for b in &c.basins {
+                if !candidates.contains(&b.certificate.lyapunov) {
+                    candidates.push(b.certificate.lyapunov.clone());
+                }
             }
-        })?;
-        basins.push(b);
+        }
+        let mut best: Option<Certified> = None;
+        let mut last = None;
+        for p in &candidates {
+            match basins_with(lib, Some(p), ShapeSearch::Fixed).and_then(|b| certify_basins(lib, b))
+            {
+                Ok(c) => {
+                    if best.as_ref().is_none_or(|b| better(&c, b)) {
+                        best = Some(c);
+                    }
+                }
+                Err(e) => last = Some(e),
+            }
+        }
+        best.ok_or_else(|| last.expect("at least one candidate"))
+    };
+    match lib.settings.lyapunov {
+        LyapunovMode::Each => each(),
+        LyapunovMode::Equation => equation(),
+        LyapunovMode::Common | LyapunovMode::Auto => {
+            let e = each();
+            let q = equation();
+            let seeds: Vec<&Certified> = e.iter().chain(q.iter()).collect();
+            if seeds.is_empty() {
+                // neither gave basins that certify: report the searched one's reason
+                return e;
+            }
+            let c = common(&seeds);
+            if lib.settings.lyapunov == LyapunovMode::Common {
+                return c;
+            }
+            let mut all: Vec<Certified> = [e, q, c].into_iter().filter_map(Result::ok).collect();
+            let mut best = all.remove(0);
+            for c in all {
+                if better(&c, &best) {
+                    best = c;
+                }
+            }
+            Ok(best)
+        }
     }
+}
+
+/// The switching bounds and the exact certificate for the given basins.
+#[allow(clippy::needless_range_loop)] // pairs (p, q) index several parallel arrays
+pub fn certify_basins(lib: &Library, basins: Vec<Basin>) -> Result<Certified, CertifyError> {
     let np = basins.len();
     let lambda = basins
         .iter()

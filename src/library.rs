@@ -7,6 +7,7 @@
 //! kappa = "auto"        # or "max-margin", or an exact number, e.g. "1/500"
 //! epsilon = "0.95"      # optional; default halfway between λ and 1
 //! decay = "0.35"        # optional common λ for every basin search
+//! lyapunov = "auto"     # or "each", "common", "equation" (see `LyapunovMode`)
 //!
 //! [[primitive]]
 //! name = "G1"
@@ -45,6 +46,7 @@ struct SettingsFile {
     decay: Option<String>,
     rel_tol: Option<f64>,
     na_denominator: Option<u32>,
+    lyapunov: Option<String>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -78,6 +80,38 @@ pub struct Settings {
     pub decay: Option<BigRational>,
     pub rel_tol: f64,
     pub na_denominator: u32,
+    /// How the primitives' Lyapunov matrices are chosen.
+    pub lyapunov: LyapunovMode,
+}
+
+/// How the quadratic Lyapunov functions `Vp = (z − z*p)ᵀPp(z − z*p)` of a library are chosen
+/// (a primitive's own `lyapunov` is always kept as given).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum LyapunovMode {
+    /// Each primitive's `Pp` from its discrete Lyapunov equation; only the level is searched.
+    Equation,
+    /// Each primitive's `Pp` searched for the largest basin (V–s alternation).
+    Each,
+    /// One `P` for every primitive (μ then depends only on the fixed points' distances in
+    /// it): the best, by the switching bounds, of the primitives' searched and
+    /// Lyapunov-equation matrices, each used for every primitive.
+    Common,
+    /// All three; the certificate with the largest N̄0, then the smallest N̄a, then the
+    /// largest δ.
+    #[default]
+    Auto,
+}
+
+impl LyapunovMode {
+    pub fn parse(s: &str) -> Option<Self> {
+        Some(match s {
+            "equation" => LyapunovMode::Equation,
+            "each" => LyapunovMode::Each,
+            "common" => LyapunovMode::Common,
+            "auto" => LyapunovMode::Auto,
+            _ => return None,
+        })
+    }
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -91,6 +125,8 @@ pub struct Primitive {
     /// Half-widths of the box around the fixed point the basin must stay in (a fitted map is
     /// only trusted where it was sampled); `None` for maps given exactly.
     pub within_box: Option<Vec<f64>>,
+    /// `R`: keep the basin inside `{(z − z*)ᵀR(z − z*) ≤ 1}` (an elliptic fitted region).
+    pub within_ellipse: Option<Vec<Vec<f64>>>,
 }
 
 /// `ρ(z) = z* + f(z − z*)`: a map given in deviation coordinates, in absolute coordinates.
@@ -189,6 +225,14 @@ pub fn parse(bytes: &[u8], origin: &str) -> Result<Library, LibraryError> {
         decay: opt("decay", &s.decay)?,
         rel_tol,
         na_denominator: s.na_denominator.unwrap_or(100).clamp(1, 10_000),
+        lyapunov: match s.lyapunov.as_deref() {
+            None => LyapunovMode::Auto,
+            Some(v) => LyapunovMode::parse(v).ok_or_else(|| {
+                LibraryError::Settings(format!(
+                    "lyapunov = {v:?}: expected \"auto\", \"each\", \"common\" or \"equation\""
+                ))
+            })?,
+        },
     };
     if file.primitives.is_empty() {
         return Err(LibraryError::Settings(
@@ -261,6 +305,7 @@ pub fn parse(bytes: &[u8], origin: &str) -> Result<Library, LibraryError> {
             decay,
             lyapunov,
             within_box: None,
+            within_ellipse: None,
         });
     }
     let n = primitives[0].fixed_point.len();

@@ -125,6 +125,12 @@ struct CertifyArgs {
     /// Signing key (from `safeswitch keygen`); without it an ephemeral key is made.
     #[arg(long)]
     key: Option<PathBuf>,
+    /// How the Lyapunov matrices are chosen: `each` (every primitive's P searched for the
+    /// largest basin), `common` (one P for all), `equation` (each from its discrete Lyapunov
+    /// equation, level only), `auto` (all three, the best N̄0, then N̄a, then δ). Default: the
+    /// library's setting (`auto` for a TOML library, `each` for the built-in biped).
+    #[arg(long, value_parser = ["auto", "each", "common", "equation"])]
+    lyapunov: Option<String>,
 }
 
 #[derive(clap::Args)]
@@ -308,6 +314,34 @@ fn roa(args: RoaArgs) -> Result<()> {
     if let Some(h) = basin.float_upper_level {
         println!("smallest level found infeasible (floating point, not a proof): {h:.9}");
     }
+    if basin.iterates.len() > 1 {
+        let areas: Vec<String> = basin
+            .iterates
+            .iter()
+            .map(|c| format!("{:.4}", safeswitch::basin::volume(c)))
+            .collect();
+        println!(
+            "shape search (V–s alternation): {} kernel-checked iterates, {} {}: {}",
+            basin.iterates.len(),
+            if fixed_point.len() == 2 {
+                "area"
+            } else {
+                "volume"
+            },
+            "of {V ≤ c}",
+            areas.join(" → ")
+        );
+    } else {
+        println!(
+            "{} of {{V ≤ c}}: {:.4}",
+            if fixed_point.len() == 2 {
+                "area"
+            } else {
+                "volume"
+            },
+            safeswitch::basin::volume(cert)
+        );
+    }
     println!(
         "Gram blocks: S {}×{}, Q {}×{}; SDPs solved: {}",
         cert.multiplier.basis.len(),
@@ -399,19 +433,34 @@ fn certify(args: CertifyArgs) -> Result<()> {
         Some(k) => (read_signing_key(k)?, false),
         None => (generate_key(), true),
     };
+    let mode = args
+        .lyapunov
+        .as_deref()
+        .map(|m| safeswitch::library::LyapunovMode::parse(m).expect("clap checked it"));
     let (lib, biped_lib) = match &args.library {
-        Some(l) => (load_library(l)?, None),
+        Some(l) => {
+            let mut lib = load_library(l)?;
+            if let Some(m) = mode {
+                lib.settings.lyapunov = m;
+            }
+            (lib, None)
+        }
         None => {
             println!(
                 "no --library given: certifying the built-in biped library (models/biped3d.urdf, \
                  models/biped3d-gaits.toml); sample cache {}",
                 safeswitch::fit::Cache::default_dir().display()
             );
-            let b = build_biped_library()?;
+            let b = build_biped_library(args.lyapunov.as_deref())?;
             (b.library.clone(), Some(b))
         }
     };
-    let c = safeswitch::certify::certify_library(&lib)?;
+    // the biped library was certified while its regions were grown: the same (deterministic)
+    // result, not computed twice
+    let c = match biped_lib.as_ref().and_then(|b| b.certified.clone()) {
+        Some(c) => c,
+        None => safeswitch::certify::certify_library(&lib)?,
+    };
     let delta_f = safeswitch::rational::to_f64(&c.claims.delta);
     let body = match &biped_lib {
         None => safeswitch::cert::body::body(&lib, &c),
@@ -435,8 +484,8 @@ fn certify(args: CertifyArgs) -> Result<()> {
     println!("library: {} (sha256 {})", shown(&lib.name), lib.sha256);
     println!();
     println!(
-        "{:<14} {:>24} {:>28} {:>10} {:>14} {:>12}",
-        "primitive", "z*", "eigenvalues of Dρ(z*)", "λp", "cp", "SDPs"
+        "{:<14} {:>24} {:>28} {:>10} {:>14} {:>12} {:>8}",
+        "primitive", "z*", "eigenvalues of Dρ(z*)", "λp", "cp", "area", "SDPs"
     );
     for (i, b) in c.basins.iter().enumerate() {
         let z: Vec<String> = b
@@ -447,12 +496,13 @@ fn certify(args: CertifyArgs) -> Result<()> {
             .collect();
         let e = fmt_eigenvalues(&c.floats.eigenvalues[i]);
         println!(
-            "{:<14} {:>24} {:>28} {:>10} {:>14.6} {:>12}",
+            "{:<14} {:>24} {:>28} {:>10} {:>14.6} {:>12.6} {:>8}",
             shown(&k.names[i]),
             format!("({})", z.join(", ")),
             e.join(", "),
             b.certificate.decay.to_string(),
             f(b.level()),
+            safeswitch::basin::volume(&b.certificate),
             b.sdp_solves
         );
     }
@@ -510,12 +560,27 @@ fn certify(args: CertifyArgs) -> Result<()> {
         );
         if m.max_integrated_force > 0.0 {
             println!(
-                "stride-integrated leader force still inside δ: |∫F dt| ≤ {:.3e} N·s (empirical)",
+                "constant pelvis force still inside δ: |F|·T ≤ {:.3e} N·s (empirical, constant pushes only: \
+                 a force that changes sign within a stride can move z further per N·s)",
                 m.max_integrated_force
             );
         } else {
             println!(
                 "the fit residual alone exceeds δ: the certificate holds for the fitted maps; for the true maps only as evidence"
+            );
+        }
+        println!("sampled regions (grown from the box until the true map stops them):");
+        for (k, g) in b.growth.iter().enumerate() {
+            let areas: Vec<String> = g.region_areas.iter().map(|a| format!("{a:.4}")).collect();
+            let basins: Vec<String> = g.basin_areas.iter().map(|a| format!("{a:.4}")).collect();
+            println!(
+                "  {k}: region areas [{}], basin areas [{}], δ {}, residual {} — {}",
+                areas.join(", "),
+                basins.join(", "),
+                g.delta.map_or("—".into(), |d| format!("{d:.3e}")),
+                g.residual_share
+                    .map_or("—".into(), |r| format!("{:.0}% of δ", 100.0 * r)),
+                g.outcome
             );
         }
     }
@@ -1051,7 +1116,7 @@ fn biped_truths(
 }
 
 /// The built-in biped library: sample (cached), fit, and assemble the primitives.
-fn build_biped_library() -> Result<safeswitch::biped::library::BipedLibrary> {
+fn build_biped_library(lyapunov: Option<&str>) -> Result<safeswitch::biped::library::BipedLibrary> {
     use safeswitch::biped::library::{BipedLibrarySettings, build};
     use safeswitch::biped::{Biped, GaitFile};
     let biped = Biped::builtin();
@@ -1059,17 +1124,14 @@ fn build_biped_library() -> Result<safeswitch::biped::library::BipedLibrary> {
     let (_, gaits) = file.gaits(&biped)?;
     let cache = safeswitch::fit::Cache::new(safeswitch::fit::Cache::default_dir());
     let t = std::time::Instant::now();
-    let lib = build(
-        &biped,
-        &file,
-        &gaits,
-        &BipedLibrarySettings::default(),
-        Some(&cache),
-    )
-    .map_err(anyhow::Error::msg)?;
+    let mut settings = BipedLibrarySettings::default();
+    if let Some(m) = lyapunov {
+        settings.lyapunov = m.to_string();
+    }
+    let lib = build(&biped, &file, &gaits, &settings, Some(&cache)).map_err(anyhow::Error::msg)?;
     let hits = lib.evidence.iter().filter(|e| e.samples_from_cache).count();
     println!(
-        "sampled and fitted {} gaits in {:.1} s ({} from the cache)",
+        "sampled, fitted and certified {} gaits (regions grown) in {:.1} s ({} sampled from the cache)",
         lib.evidence.len(),
         t.elapsed().as_secs_f64(),
         hits

@@ -41,7 +41,11 @@ fn fixed_points_are_exact_fixed_points_of_the_fitted_maps() {
             let v: BigRational = m.eval(&p.fixed_point);
             assert_eq!(v, p.fixed_point[i], "{}: ρ̂(z*) ≠ z* exactly", p.name);
         }
-        assert!(p.within_box.is_some());
+        assert!(
+            p.within_box.is_some() || p.within_ellipse.is_some(),
+            "{}: a fitted map's basin must be confined to its sampled region",
+            p.name
+        );
     }
     for e in &lib.evidence {
         assert!(e.fit.residual_bound >= e.fit.heldout_max_residual);
@@ -69,12 +73,18 @@ fn the_fits_stay_within_their_residual_bound_at_fresh_points() {
         let gait = gaits.iter().find(|g| g.name == p.name).unwrap();
         let w = e.region.half_width;
         let c = e.region.center;
-        // points off the sampling grid (irrational fractions of the box)
+        // points off the sampling grid (irrational fractions of the region's bounding box,
+        // those inside the region)
         let mut worst = 0.0f64;
-        for k in 0..12 {
+        let mut inside = 0;
+        for k in 0..40 {
             let a = (k as f64 * 0.618_033_988_7).fract() * 2.0 - 1.0;
             let b = (k as f64 * 0.414_213_562_3 + 0.1).fract() * 2.0 - 1.0;
             let z = [c[0] + 0.95 * a * w[0], c[1] + 0.95 * b * w[1]];
+            if !e.region.contains(z) {
+                continue;
+            }
+            inside += 1;
             let truth = safeswitch::biped::gait::rho(biped, &gait.steps, z, &opts).unwrap();
             let zq: Vec<BigRational> = z
                 .iter()
@@ -83,6 +93,7 @@ fn the_fits_stay_within_their_residual_bound_at_fresh_points() {
             let fit: Vec<f64> = p.map.iter().map(|m| to_f64(&m.eval(&zq))).collect();
             worst = worst.max((fit[0] - truth[0]).hypot(fit[1] - truth[1]));
         }
+        assert!(inside >= 12, "{}: only {inside} test points inside", p.name);
         assert!(
             worst <= e.fit.residual_bound,
             "{}: residual {worst:.3e} above the evidence bound {:.3e}",
@@ -180,4 +191,66 @@ fn the_reference_biped_certificate_verifies_and_is_reproduced() {
         "re-certifying the built-in biped library changed the certificate body \
          (regenerate certificates/biped3d.json with `certify` if the model or gaits changed)"
     );
+}
+
+/// The region growth: the log starts with the accepted box, every accepted step leaves the
+/// fit residual a larger share of δ unused than the one before, the last step says why it
+/// stopped (or the steps ran out), the kept certification is the one `certify_library` gives,
+/// and every basin lies inside its sampled region.
+#[test]
+fn the_region_growth_is_logged_monotone_and_confines_the_basins() {
+    let (_, _, lib) = built();
+    let g = &lib.growth;
+    assert!(g[0].outcome.starts_with("accepted"), "{:?}", g[0]);
+    let accepted: Vec<_> = g
+        .iter()
+        .filter(|s| s.outcome.starts_with("accepted"))
+        .collect();
+    for w in accepted.windows(2) {
+        let left = |s: &safeswitch::biped::library::GrowthStep| {
+            s.delta.unwrap() * (1.0 - s.residual_share.unwrap())
+        };
+        assert!(
+            left(w[1]) > left(w[0]),
+            "an accepted step lost margin: {w:?}"
+        );
+    }
+    let last = g.last().unwrap();
+    assert!(
+        last.outcome.starts_with("stopped") || g.len() == lib.settings.growth_steps + 1,
+        "{last:?}"
+    );
+    let kept = lib.certified.as_ref().expect("the build certifies");
+    let again = safeswitch::certify::certify_library(&lib.library).unwrap();
+    assert_eq!(
+        kept.claims, again.claims,
+        "the kept certification is not reproducible"
+    );
+    for (b, e) in kept.basins.iter().zip(&lib.evidence) {
+        let p = &b.certificate.lyapunov;
+        let c = to_f64(&b.certificate.level);
+        let pm = nalgebra::Matrix2::new(
+            to_f64(&p[0][0]),
+            to_f64(&p[0][1]),
+            to_f64(&p[1][0]),
+            to_f64(&p[1][1]),
+        );
+        // the extreme points of {xᵀPx ≤ c} in 64 directions stay inside the region
+        let inv = pm.try_inverse().unwrap();
+        for k in 0..64 {
+            let t = std::f64::consts::TAU * k as f64 / 64.0;
+            let d = nalgebra::Vector2::new(t.cos(), t.sin());
+            // the point of the ellipse farthest along d: x = √c P⁻¹d / √(dᵀP⁻¹d)
+            let x = inv * d * (c / (d.transpose() * inv * d)[(0, 0)]).sqrt();
+            let z = [
+                e.region.center[0] + x[0] * (1.0 - 1e-9),
+                e.region.center[1] + x[1] * (1.0 - 1e-9),
+            ];
+            assert!(
+                e.region.contains(z),
+                "{}: basin leaves the region at {z:?}",
+                e.name
+            );
+        }
+    }
 }

@@ -670,3 +670,38 @@ proptest! {
         }
     }
 }
+
+/// The disk design on an elliptic region: every point inside the ellipse, the boundary
+/// reached, and the covering radius well below the ellipse's size.
+#[test]
+fn chebyshev_disk_points_fill_the_ellipse() {
+    use safeswitch::fit::{Design, Region, covering_radius, design_points};
+    let r = [[40.0, -12.0], [-12.0, 30.0]];
+    let region = Region::ellipse([0.3, -0.2], r).unwrap();
+    let pts = design_points(&region, &Design::ChebyshevDisk { per_axis: 11 });
+    assert_eq!(pts.len(), 121);
+    let q = |z: [f64; 2]| {
+        let x = [z[0] - 0.3, z[1] + 0.2];
+        r[0][0] * x[0] * x[0] + 2.0 * r[0][1] * x[0] * x[1] + r[1][1] * x[1] * x[1]
+    };
+    let mut on_boundary = 0;
+    for &z in &pts {
+        assert!(q(z) <= 1.0 + 1e-12, "{z:?} outside the ellipse");
+        assert!(region.contains(z));
+        if (q(z) - 1.0).abs() < 1e-9 {
+            on_boundary += 1;
+        }
+    }
+    assert_eq!(
+        on_boundary, 40,
+        "the square's 40 edge nodes land on the ellipse"
+    );
+    let h = covering_radius(&region, &pts, 201);
+    let minor = (1.0 / 50.0f64).sqrt(); // semi-axis ≥ 1/√λmax(R); λmax < 50
+    assert!(
+        h.is_finite() && h < 0.35 * minor,
+        "covering radius {h} vs semi-axis {minor}"
+    );
+    // a non-positive-definite R is refused
+    assert!(Region::ellipse([0.0, 0.0], [[1.0, 2.0], [2.0, 1.0]]).is_none());
+}

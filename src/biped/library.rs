@@ -47,6 +47,15 @@ pub struct BipedLibrarySettings {
     pub epsilon: Option<String>,
     /// Integrator relative tolerance of the stride map.
     pub rtol: f64,
+    /// Region growth: each step samples ellipses `growth`× (in each axis) the last certified
+    /// basins.
+    pub growth: f64,
+    /// Most growth steps.
+    pub growth_steps: usize,
+    /// A grown region is kept only while max_p (e_p + shift) ≤ this share of δ.
+    pub max_residual_share: f64,
+    /// How the gaits' Lyapunov matrices are chosen ("each", "common", "equation", "auto").
+    pub lyapunov: String,
 }
 
 impl Default for BipedLibrarySettings {
@@ -62,6 +71,10 @@ impl Default for BipedLibrarySettings {
             kappa: "max-margin".into(),
             epsilon: Some("19/20".into()),
             rtol: 1e-11,
+            growth: 1.1,
+            growth_steps: 8,
+            max_residual_share: 0.5,
+            lyapunov: "common".into(),
         }
     }
 }
@@ -86,6 +99,11 @@ pub struct BipedLibrary {
     pub library: Library,
     pub evidence: Vec<GaitEvidence>,
     pub settings: BipedLibrarySettings,
+    /// The region growth, step by step (the last entry says what stopped it).
+    pub growth: Vec<GrowthStep>,
+    /// The certification of `library` made while growing (the same as
+    /// [`crate::certify::certify_library`] gives: it is deterministic).
+    pub certified: Option<crate::certify::Certified>,
 }
 
 fn sha256_hex(parts: &[&[u8]]) -> String {
@@ -108,7 +126,193 @@ pub fn model_hash(gait_file: &GaitFile, settings: &BipedLibrarySettings) -> Stri
     ])
 }
 
-/// Build the library from the robot and its gaits.
+/// What is fixed for a gait whatever region is sampled: its fixed point and force response.
+struct GaitSetup<'g> {
+    gait: &'g Gait,
+    fixed_point_float: [f64; 2],
+    /// The short rational fixed point and its float value.
+    zq: Vec<BigRational>,
+    zc: [f64; 2],
+    force_sensitivity: f64,
+    stride_time: f64,
+}
+
+fn setup<'g>(
+    biped: &Biped,
+    gait: &'g Gait,
+    settings: &BipedLibrarySettings,
+    opts: &StepOptions,
+) -> Result<GaitSetup<'g>, String> {
+    let fp = super::gait::fixed_point(biped, &gait.steps, gait.fixed_point, 1e-11, opts)
+        .map_err(|e| format!("gait {}: {e}", gait.name))?;
+    if fp.spectral_radius >= 1.0 {
+        return Err(format!(
+            "gait {} is not stable: spectral radius {:.4} ≥ 1",
+            gait.name, fp.spectral_radius
+        ));
+    }
+    // A short rational fixed point within 1e-12 of the float one.
+    let zq: Vec<BigRational> =
+        fp.z.iter()
+            .map(|&x| simplest_within(x, 1e-12).ok_or("non-finite fixed point"))
+            .collect::<Result<_, _>>()?;
+    let zc = [to_f64(&zq[0]), to_f64(&zq[1])];
+    // Force sensitivity at z*: the stride-integrated force is |F|·T.
+    let free = stride(biped, &gait.steps, fp.z, &ConstantForce::default(), opts)
+        .map_err(|e| format!("gait {}: {e}", gait.name))?;
+    let mut sens = 0.0f64;
+    for k in 0..8 {
+        let a = std::f64::consts::TAU * k as f64 / 8.0;
+        let f = [
+            settings.force_probe * a.cos(),
+            settings.force_probe * a.sin(),
+        ];
+        let r = stride(biped, &gait.steps, fp.z, &ConstantForce(f), opts).map_err(|e| {
+            format!(
+                "gait {} under a {:.1} N probe: {e}",
+                gait.name, settings.force_probe
+            )
+        })?;
+        let d = (r.z[0] - free.z[0]).hypot(r.z[1] - free.z[1]);
+        sens = sens.max(d / (settings.force_probe * free.duration));
+    }
+    Ok(GaitSetup {
+        gait,
+        fixed_point_float: fp.z,
+        zq,
+        zc,
+        force_sensitivity: sens,
+        stride_time: free.duration,
+    })
+}
+
+/// Why a region could not be used for a gait.
+enum RegionFailure {
+    /// Some samples fell: the true map is not defined on the whole region.
+    Fell {
+        gait: String,
+        fell: usize,
+        of: usize,
+    },
+    Other(String),
+}
+
+/// Samples one gait's map on `region`, fits it, and shifts the fit to the exact fixed point.
+fn fit_gait(
+    biped: &Biped,
+    g: &GaitSetup,
+    region: Region,
+    settings: &BipedLibrarySettings,
+    opts: &StepOptions,
+    model_hash: &str,
+    cache: Option<&Cache>,
+) -> Result<(Primitive, GaitEvidence), RegionFailure> {
+    let gait = g.gait;
+    let design = if region.ellipse.is_some() {
+        Design::ChebyshevDisk {
+            per_axis: settings.per_axis,
+        }
+    } else {
+        Design::Chebyshev {
+            per_axis: settings.per_axis,
+        }
+    };
+    let points = design_points(&region, &design);
+    let map = |z: [f64; 2]| -> Result<[f64; 2], String> {
+        super::gait::rho(biped, &gait.steps, z, opts).map_err(|e| e.to_string())
+    };
+    let region_json = serde_json::to_string(&region).expect("a region serialises");
+    let key = Cache::key(&[
+        b"safeswitch biped stride samples v2",
+        model_hash.as_bytes(),
+        gait.name.as_bytes(),
+        region_json.as_bytes(),
+    ]);
+    let (samples, hit) = sample_cached(
+        &map,
+        &points,
+        cache,
+        &key,
+        &format!("sampling ρ_{}", gait.name),
+    );
+    let fell = samples.iter().filter(|s| s.fell()).count();
+    if fell > 0 {
+        // A basin inside the region could contain states from which the robot falls; the
+        // fit knows nothing there. Refuse rather than certify around them.
+        return Err(RegionFailure::Fell {
+            gait: gait.name.clone(),
+            fell,
+            of: samples.len(),
+        });
+    }
+    let (fit, report) = fit_select(&samples, &region, settings.min_degree..=settings.max_degree)
+        .map_err(|e| RegionFailure::Other(format!("gait {}: {e}", gait.name)))?;
+    // Deviation coordinates about the rational z*: f(x) = ρ̂(z* + x) − z*, constant term
+    // dropped so that f(0) = 0 exactly.
+    let den = BigInt::from(1u64) << settings.coefficient_bits as usize;
+    let mut shift = 0.0f64;
+    let mut dev = Vec::new();
+    for (comp, &zc_comp) in g.zc.iter().enumerate() {
+        let mut terms = Vec::new();
+        for (k, &(i, j)) in fit.monomials.iter().enumerate() {
+            let c = fit.coeffs[comp][k];
+            if i == 0 && j == 0 {
+                shift = shift.hypot(c - zc_comp);
+                continue;
+            }
+            let cq = round_to_denominator(c, &den)
+                .ok_or_else(|| RegionFailure::Other("non-finite fit coefficient".into()))?;
+            terms.push((Monomial::new(vec![i, j]), cq));
+        }
+        dev.push(Polynomial::from_terms(2, terms));
+    }
+    let (within_box, within_ellipse) = match region.ellipse {
+        None => (Some(region.half_width.to_vec()), None),
+        Some(r) => (None, Some(r.iter().map(|row| row.to_vec()).collect())),
+    };
+    Ok((
+        Primitive {
+            name: gait.name.clone(),
+            map: from_deviation(&dev, &g.zq),
+            fixed_point: g.zq.clone(),
+            decay: None,
+            lyapunov: None,
+            within_box,
+            within_ellipse,
+        },
+        GaitEvidence {
+            name: gait.name.clone(),
+            fixed_point_float: g.fixed_point_float,
+            region,
+            fit: report,
+            fixed_point_shift: shift,
+            force_sensitivity: g.force_sensitivity,
+            stride_time: g.stride_time,
+            samples_from_cache: hit,
+        },
+    ))
+}
+
+/// One step of the region growth, for the evidence: the regions tried and what happened.
+#[derive(Clone, Debug, Serialize)]
+pub struct GrowthStep {
+    /// Areas of the sampled regions, one per gait.
+    pub region_areas: Vec<f64>,
+    /// Areas of the certified basins (when certified).
+    pub basin_areas: Vec<f64>,
+    /// δ of the certificate (when certified).
+    pub delta: Option<f64>,
+    /// max_p (e_p + shift) / δ (when certified).
+    pub residual_share: Option<f64>,
+    /// "accepted", or why the growth stopped here.
+    pub outcome: String,
+}
+
+/// Build the library from the robot and its gaits: sample each gait on the box
+/// `settings.half_width`, fit, certify; then grow (see [`BipedLibrarySettings::growth`]):
+/// sample on the ellipses of the certified basins, then on ellipses `growth`× them, refit,
+/// recertify, and keep the new regions while no sample falls, the fit residual stays within
+/// `max_residual_share` of δ, and the margin it leaves, δ − max_p(e_p + shift), grows. The certification of the returned library is kept in `certified`.
 pub fn build(
     biped: &Biped,
     gait_file: &GaitFile,
@@ -125,151 +329,193 @@ pub fn build(
         ..StepOptions::default()
     };
     let model_hash = model_hash(gait_file, settings);
-    let den = BigInt::from(1u64) << settings.coefficient_bits as usize;
-    let mut primitives = Vec::new();
-    let mut evidence = Vec::new();
-    for gait in gaits {
-        let fp = super::gait::fixed_point(biped, &gait.steps, gait.fixed_point, 1e-11, &opts)
-            .map_err(|e| format!("gait {}: {e}", gait.name))?;
-        if fp.spectral_radius >= 1.0 {
-            return Err(format!(
-                "gait {} is not stable: spectral radius {:.4} ≥ 1",
-                gait.name, fp.spectral_radius
-            ));
+    let setups: Vec<GaitSetup> = gaits
+        .iter()
+        .map(|g| setup(biped, g, settings, &opts))
+        .collect::<Result<_, _>>()?;
+    let library_settings = library_settings(settings)?;
+    let assemble = |regions: &[Region]| -> Result<BipedLibrary, RegionFailure> {
+        let mut primitives = Vec::new();
+        let mut evidence = Vec::new();
+        for (g, region) in setups.iter().zip(regions) {
+            let (p, e) = fit_gait(biped, g, *region, settings, &opts, &model_hash, cache)?;
+            primitives.push(p);
+            evidence.push(e);
         }
-        // A short rational fixed point within 1e-12 of the float one.
-        let zq: Vec<BigRational> =
-            fp.z.iter()
-                .map(|&x| simplest_within(x, 1e-12).ok_or("non-finite fixed point"))
-                .collect::<Result<_, _>>()?;
-        let zc = [to_f64(&zq[0]), to_f64(&zq[1])];
-        let region = Region {
-            center: zc,
-            half_width: settings.half_width,
-        };
-        let points = design_points(
-            &region,
-            &Design::Chebyshev {
-                per_axis: settings.per_axis,
+        Ok(BipedLibrary {
+            library: Library {
+                name: "biped3d: three gaits of the built-in 3D biped (fitted restricted Poincaré maps)"
+                    .into(),
+                settings: library_settings.clone(),
+                primitives,
+                sha256: model_hash.clone(),
             },
-        );
-        let map = |z: [f64; 2]| -> Result<[f64; 2], String> {
-            super::gait::rho(biped, &gait.steps, z, &opts).map_err(|e| e.to_string())
-        };
-        let key = Cache::key(&[
-            b"safeswitch biped stride samples v1",
-            model_hash.as_bytes(),
-            gait.name.as_bytes(),
-        ]);
-        let (samples, hit) = sample_cached(
-            &map,
-            &points,
-            cache,
-            &key,
-            &format!("sampling ρ_{}", gait.name),
-        );
-        let (fit, report) =
-            fit_select(&samples, &region, settings.min_degree..=settings.max_degree)
-                .map_err(|e| format!("gait {}: {e}", gait.name))?;
-        if report.fell > 0 {
-            // A basin inside the box could contain states from which the robot falls; the fit
-            // knows nothing there. Refuse rather than certify around them.
-            return Err(format!(
-                "gait {}: {} of {} samples fell inside the sampled box (half-widths {:?}); shrink it",
-                gait.name,
-                report.fell,
-                samples.len(),
-                settings.half_width
-            ));
-        }
-        // Deviation coordinates about the rational z*: f(x) = ρ̂(z* + x) − z*, constant term
-        // dropped so that f(0) = 0 exactly.
-        let mut shift = 0.0f64;
-        let mut dev = Vec::new();
-        for (comp, &zc_comp) in zc.iter().enumerate() {
-            let mut terms = Vec::new();
-            for (k, &(i, j)) in fit.monomials.iter().enumerate() {
-                let c = fit.coeffs[comp][k];
-                if i == 0 && j == 0 {
-                    shift = shift.hypot(c - zc_comp);
-                    continue;
-                }
-                let cq = round_to_denominator(c, &den).ok_or("non-finite fit coefficient")?;
-                terms.push((Monomial::new(vec![i, j]), cq));
-            }
-            dev.push(Polynomial::from_terms(2, terms));
-        }
-        let map_abs = from_deviation(&dev, &zq);
-        // Force sensitivity at z*: the stride-integrated force is |F|·T.
-        let free = stride(biped, &gait.steps, fp.z, &ConstantForce::default(), &opts)
-            .map_err(|e| format!("gait {}: {e}", gait.name))?;
-        let mut sens = 0.0f64;
-        for k in 0..8 {
-            let a = std::f64::consts::TAU * k as f64 / 8.0;
-            let f = [
-                settings.force_probe * a.cos(),
-                settings.force_probe * a.sin(),
-            ];
-            let r = stride(biped, &gait.steps, fp.z, &ConstantForce(f), &opts).map_err(|e| {
-                format!(
-                    "gait {} under a {:.1} N probe: {e}",
-                    gait.name, settings.force_probe
+            evidence,
+            settings: settings.clone(),
+            growth: Vec::new(),
+            certified: None,
+        })
+    };
+    let boxes: Vec<Region> = setups
+        .iter()
+        .map(|g| Region::new(g.zc, settings.half_width))
+        .collect();
+    let mut best = assemble(&boxes).map_err(|e| match e {
+        RegionFailure::Fell { gait, fell, of } => format!(
+            "gait {gait}: {fell} of {of} samples fell inside the sampled box (half-widths {:?}); shrink it",
+            settings.half_width
+        ),
+        RegionFailure::Other(m) => m,
+    })?;
+    let certified = crate::certify::certify_library(&best.library).map_err(|e| e.to_string())?;
+    let mut growth = vec![growth_step(
+        &best,
+        &certified,
+        "accepted (the initial box)".into(),
+    )];
+    best.certified = Some(certified);
+    for step in 0..settings.growth_steps {
+        let current = best.certified.as_ref().expect("certified");
+        // the first step only reshapes (the ellipse of the basins), later ones grow
+        let factor = if step == 0 { 1.0 } else { settings.growth };
+        let regions: Vec<Region> = setups
+            .iter()
+            .zip(&current.basins)
+            .map(|(g, b)| {
+                let p = &b.certificate.lyapunov;
+                let k = 1.0 / (to_f64(&b.certificate.level) * factor * factor);
+                let r01 = to_f64(&p[0][1]) * k;
+                Region::ellipse(
+                    g.zc,
+                    [[to_f64(&p[0][0]) * k, r01], [r01, to_f64(&p[1][1]) * k]],
                 )
-            })?;
-            let d = (r.z[0] - free.z[0]).hypot(r.z[1] - free.z[1]);
-            sens = sens.max(d / (settings.force_probe * free.duration));
+                .expect("a certified P is positive definite")
+            })
+            .collect();
+        let areas: Vec<f64> = regions.iter().map(region_area).collect();
+        let stop = |outcome: String| GrowthStep {
+            region_areas: areas.clone(),
+            basin_areas: Vec::new(),
+            delta: None,
+            residual_share: None,
+            outcome,
+        };
+        let candidate = match assemble(&regions) {
+            Ok(c) => c,
+            Err(RegionFailure::Fell { gait, fell, of }) => {
+                growth.push(stop(format!(
+                    "stopped: falls ({fell} of {of} samples of {gait} fell)"
+                )));
+                break;
+            }
+            Err(RegionFailure::Other(m)) => {
+                growth.push(stop(format!("stopped: fit failed ({m})")));
+                break;
+            }
+        };
+        let certified = match crate::certify::certify_library(&candidate.library) {
+            Ok(c) => c,
+            Err(e) => {
+                growth.push(stop(format!("stopped: certification failed ({e})")));
+                break;
+            }
+        };
+        let m = candidate.margins(to_f64(&certified.claims.delta));
+        let old = best.margins(to_f64(&current.claims.delta));
+        let filled = certified
+            .basins
+            .iter()
+            .all(|b| b.float_upper_level.is_none());
+        let verdict = if m.residual_share > settings.max_residual_share {
+            Some(format!(
+                "stopped: fit residual {:.0}% of δ (limit {:.0}%)",
+                100.0 * m.residual_share,
+                100.0 * settings.max_residual_share
+            ))
+        } else if m.delta - m.residual_bound <= old.delta - old.residual_bound {
+            Some(format!(
+                "stopped: δ − e_p = {:.3e} no larger than {:.3e} ({})",
+                m.delta - m.residual_bound,
+                old.delta - old.residual_bound,
+                if filled {
+                    "the basins fill the regions: the fit residual grows faster than δ"
+                } else {
+                    "the SoS program limits the basins inside the regions"
+                }
+            ))
+        } else {
+            None
+        };
+        match verdict {
+            Some(why) => {
+                growth.push(growth_step(&candidate, &certified, why));
+                break;
+            }
+            None => {
+                growth.push(growth_step(&candidate, &certified, "accepted".into()));
+                best = candidate;
+                best.certified = Some(certified);
+            }
         }
-        evidence.push(GaitEvidence {
-            name: gait.name.clone(),
-            fixed_point_float: fp.z,
-            region,
-            fit: report,
-            fixed_point_shift: shift,
-            force_sensitivity: sens,
-            stride_time: free.duration,
-            samples_from_cache: hit,
-        });
-        primitives.push(Primitive {
-            name: gait.name.clone(),
-            map: map_abs,
-            fixed_point: zq,
-            decay: None,
-            lyapunov: None,
-            within_box: Some(settings.half_width.to_vec()),
-        });
     }
+    best.growth = growth;
+    Ok(best)
+}
+
+fn region_area(r: &Region) -> f64 {
+    match r.ellipse {
+        None => 4.0 * r.half_width[0] * r.half_width[1],
+        Some(m) => std::f64::consts::PI / (m[0][0] * m[1][1] - m[0][1] * m[1][0]).sqrt(),
+    }
+}
+
+fn growth_step(
+    lib: &BipedLibrary,
+    certified: &crate::certify::Certified,
+    outcome: String,
+) -> GrowthStep {
+    let delta = to_f64(&certified.claims.delta);
+    GrowthStep {
+        region_areas: lib
+            .evidence
+            .iter()
+            .map(|e| region_area(&e.region))
+            .collect(),
+        basin_areas: certified
+            .basins
+            .iter()
+            .map(|b| crate::basin::volume(&b.certificate))
+            .collect(),
+        delta: Some(delta),
+        residual_share: Some(lib.margins(delta).residual_share),
+        outcome,
+    }
+}
+
+fn library_settings(settings: &BipedLibrarySettings) -> Result<Settings, String> {
     let decay = match &settings.decay {
         Some(d) => Some(crate::rational::parse_rational(d).map_err(|e| format!("decay: {e}"))?),
         None => None,
     };
-    let library = Library {
-        name: "biped3d: three gaits of the built-in 3D biped (fitted restricted Poincaré maps)"
-            .into(),
-        settings: Settings {
-            kappa: match settings.kappa.as_str() {
-                "auto" => Kappa::Auto,
-                "max-margin" => Kappa::MaxMargin,
-                other => Kappa::Value(
-                    crate::rational::parse_rational(other).map_err(|e| format!("kappa: {e}"))?,
-                ),
-            },
-            epsilon: match &settings.epsilon {
-                Some(e) => {
-                    Some(crate::rational::parse_rational(e).map_err(|e| format!("epsilon: {e}"))?)
-                }
-                None => None,
-            },
-            decay,
-            rel_tol: 1e-5,
-            na_denominator: 4,
+    Ok(Settings {
+        kappa: match settings.kappa.as_str() {
+            "auto" => Kappa::Auto,
+            "max-margin" => Kappa::MaxMargin,
+            other => Kappa::Value(
+                crate::rational::parse_rational(other).map_err(|e| format!("kappa: {e}"))?,
+            ),
         },
-        primitives,
-        sha256: model_hash,
-    };
-    Ok(BipedLibrary {
-        library,
-        evidence,
-        settings: settings.clone(),
+        epsilon: match &settings.epsilon {
+            Some(e) => {
+                Some(crate::rational::parse_rational(e).map_err(|e| format!("epsilon: {e}"))?)
+            }
+            None => None,
+        },
+        decay,
+        rel_tol: 1e-5,
+        na_denominator: 4,
+        lyapunov: crate::library::LyapunovMode::parse(&settings.lyapunov)
+            .ok_or_else(|| format!("lyapunov: unknown mode {:?}", settings.lyapunov))?,
     })
 }
 
@@ -332,8 +578,9 @@ impl BipedLibrary {
             "settings": self.settings,
             "gaits": self.evidence,
             "margins": m,
+            "region_growth": self.growth,
             "reading": if m.max_integrated_force > 0.0 {
-                format!("the fit residual uses {:.1}% of δ; a stride-integrated force up to {:.3e} N·s keeps the true maps inside the certificate (empirically)", 100.0 * m.residual_share, m.max_integrated_force)
+                format!("the fit residual uses {:.1}% of δ; a constant pelvis force with |F|·T up to {:.3e} N·s keeps the true maps inside the certificate (empirically, and for constant forces only: S_p is measured with constant pushes, and a force that changes sign within a stride can move z further per N·s)", 100.0 * m.residual_share, m.max_integrated_force)
             } else {
                 format!("the fit residual bound is {:.2}× δ: the certificate covers the fitted maps, and the true maps only as far as the residual evidence is pessimistic", m.residual_share)
             },

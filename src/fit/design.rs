@@ -21,6 +21,11 @@ pub enum Design {
     /// [`crate::fit::FitReport::residual_bound`] has been seen to be exceeded near a corner
     /// (see `tests/fit.rs`). Prefer [`Design::Chebyshev`] for certificate fits.
     LatinHypercube { n: usize, seed: u64 },
+    /// For an elliptic [`Region`]: the `per_axis²` Chebyshev–Lobatto grid of the square
+    /// `[−1, 1]²` mapped onto the unit disk by `(x, y) ↦ (x√(1 − y²/2), y√(1 − x²/2))` (the
+    /// square's edges onto the circle, clustering kept toward the boundary), then onto the
+    /// ellipse by `z = center + L·u`, `L·Lᵀ = R⁻¹`. On a box region it is [`Design::Chebyshev`].
+    ChebyshevDisk { per_axis: usize },
 }
 
 /// Chebyshev–Lobatto nodes on [−1, 1], ascending, symmetric to the last bit.
@@ -52,6 +57,26 @@ pub fn design_points(region: &Region, design: &Design) -> Vec<[f64; 2]> {
             for &a in &x {
                 for &b in &x {
                     pts.push([c[0] + h[0] * a, c[1] + h[1] * b]);
+                }
+            }
+            pts
+        }
+        Design::ChebyshevDisk { per_axis } => {
+            let Some(l) = region.ellipse_factor() else {
+                return design_points(region, &Design::Chebyshev { per_axis });
+            };
+            let x = chebyshev_lobatto(per_axis);
+            let mut pts = Vec::with_capacity(per_axis * per_axis);
+            for &a in &x {
+                for &b in &x {
+                    let u = [
+                        a * (1.0 - 0.5 * b * b).sqrt(),
+                        b * (1.0 - 0.5 * a * a).sqrt(),
+                    ];
+                    pts.push([
+                        c[0] + l[0][0] * u[0] + l[0][1] * u[1],
+                        c[1] + l[1][0] * u[0] + l[1][1] * u[1],
+                    ]);
                 }
             }
             pts

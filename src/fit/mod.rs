@@ -29,16 +29,57 @@ pub use select::{FitReport, covering_radius, fit_select, residual_lipschitz, sam
 
 use serde::{Deserialize, Serialize};
 
-/// A box around a centre: |z_i − center_i| ≤ half_width_i for i = 0, 1.
+/// A box around a centre, |z_i − center_i| ≤ half_width_i for i = 0, 1, or an ellipse
+/// `(z − center)ᵀR(z − center) ≤ 1` (then `half_width` is its bounding box,
+/// `√((R⁻¹)_ii)`).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Region {
     pub center: [f64; 2],
     pub half_width: [f64; 2],
+    /// `R` of an elliptic region (symmetric positive definite); `None`: the box.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ellipse: Option<[[f64; 2]; 2]>,
 }
 
 impl Region {
     pub fn new(center: [f64; 2], half_width: [f64; 2]) -> Self {
-        Region { center, half_width }
+        Region {
+            center,
+            half_width,
+            ellipse: None,
+        }
+    }
+
+    /// The ellipse `(z − center)ᵀR(z − center) ≤ 1`; `None` unless `R` is symmetric positive
+    /// definite with finite entries.
+    pub fn ellipse(center: [f64; 2], r: [[f64; 2]; 2]) -> Option<Self> {
+        let det = r[0][0] * r[1][1] - r[0][1] * r[1][0];
+        let ok = r.iter().flatten().all(|x| x.is_finite())
+            && r[0][1] == r[1][0]
+            && r[0][0] > 0.0
+            && det > 0.0;
+        if !ok {
+            return None;
+        }
+        // R⁻¹ = [[r11, −r01], [−r01, r00]] / det
+        let half_width = [(r[1][1] / det).sqrt(), (r[0][0] / det).sqrt()];
+        Some(Region {
+            center,
+            half_width,
+            ellipse: Some(r),
+        })
+    }
+
+    /// `L` with `L·Lᵀ = R⁻¹` (lower triangular): `z = center + L·u` maps the unit disk onto the
+    /// ellipse. `None` for a box.
+    pub fn ellipse_factor(&self) -> Option<[[f64; 2]; 2]> {
+        let r = self.ellipse?;
+        let det = r[0][0] * r[1][1] - r[0][1] * r[1][0];
+        let (a, b, c) = (r[1][1] / det, -r[0][1] / det, r[0][0] / det);
+        let l00 = a.sqrt();
+        let l10 = b / l00;
+        let l11 = (c - l10 * l10).sqrt();
+        Some([[l00, 0.0], [l10, l11]])
     }
 
     /// Lower corner `center − half_width`.
@@ -57,9 +98,16 @@ impl Region {
         ]
     }
 
-    /// Whether `z` lies in the closed box.
+    /// Whether `z` lies in the closed region.
     pub fn contains(&self, z: [f64; 2]) -> bool {
-        (0..2).all(|i| (z[i] - self.center[i]).abs() <= self.half_width[i])
+        let x = [z[0] - self.center[0], z[1] - self.center[1]];
+        match self.ellipse {
+            None => (0..2).all(|i| x[i].abs() <= self.half_width[i]),
+            Some(r) => {
+                r[0][0] * x[0] * x[0] + 2.0 * r[0][1] * x[0] * x[1] + r[1][1] * x[1] * x[1]
+                    <= 1.0 + 1e-12
+            }
+        }
     }
 
     fn check(&self) -> Result<(), FitError> {

@@ -116,8 +116,10 @@ pub fn residual_lipschitz(points: &[[f64; 2]], r: &[[f64; 2]], neighbours: usize
 }
 
 /// Upper bound on the covering radius max_{z ∈ region} min_{p ∈ points} |z − p|: the max over a
-/// `grid`×`grid` lattice of the region (corners included) of the distance to the nearest
-/// point, plus half the lattice cell's diagonal. Infinite for no points.
+/// `grid`×`grid` lattice of the region's bounding box (corners included; for an ellipse only
+/// the nodes inside it) of the distance to the nearest point, plus half the lattice cell's
+/// diagonal (for an ellipse a whole diagonal: a point near its boundary is within one diagonal
+/// of a node inside, for cells much smaller than the ellipse). Infinite for no points.
 pub fn covering_radius(region: &Region, points: &[[f64; 2]], grid: usize) -> f64 {
     if points.is_empty() {
         return f64::INFINITY;
@@ -140,6 +142,7 @@ pub fn covering_radius(region: &Region, points: &[[f64; 2]], grid: usize) -> f64
         .map(|i| {
             let z0 = node(i, 0);
             (0..grid)
+                .filter(|&j| region.contains([z0, node(j, 1)]))
                 .map(|j| {
                     let z = [z0, node(j, 1)];
                     points
@@ -150,7 +153,9 @@ pub fn covering_radius(region: &Region, points: &[[f64; 2]], grid: usize) -> f64
                 .fold(0.0, f64::max)
         })
         .reduce(|| 0.0, f64::max);
-    max_nearest + 0.5 * step[0].hypot(step[1])
+    // a point of an ellipse may have its nearest node outside it: allow a whole diagonal
+    let cell = if region.ellipse.is_some() { 1.0 } else { 0.5 };
+    max_nearest + cell * step[0].hypot(step[1])
 }
 
 /// Fits polynomials of each degree in `degrees` and reports empirical evidence for the best.

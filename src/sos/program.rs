@@ -365,12 +365,20 @@ impl SosProgram {
             .tol_gap_abs(1e-10)
             .tol_gap_rel(1e-10)
             .tol_feas(1e-10)
+            // faer's supernodal LDLᵀ: the Gram blocks make the KKT matrix dense in blocks of
+            // svec size, where qdldl's column-by-column factorisation spent ~65 % of the time;
+            // one thread, so that the result does not depend on scheduling
+            .direct_solve_method("faer".to_string())
+            .max_threads(1)
             .build()
             .map_err(|e| SolveError::Setup(e.to_string()))?;
         let mut solver = DefaultSolver::new(&p, &q, &a, &b, &cones, settings)
             .map_err(|e| SolveError::Setup(format!("{e:?}")))?;
         solver.solve();
         let sol = &solver.solution;
+        if std::env::var("SS_ITER").is_ok() {
+            eprintln!("iters {} status {:?}", sol.iterations, sol.status);
+        }
         if sol.status != SolverStatus::Solved {
             return Err(SolveError::Status {
                 status: format!("{:?}", sol.status),
