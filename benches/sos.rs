@@ -5,7 +5,7 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use num_rational::BigRational;
-use safeswitch::basin::{BasinOptions, certify_basin};
+use safeswitch::basin::{BasinOptions, ShapeSearch, certify_basin};
 use safeswitch::expr::{parse_map, parse_vector};
 use safeswitch::poly::graded_basis;
 use safeswitch_kernel::{Gram, Limits, Poly, check_sos};
@@ -15,11 +15,21 @@ fn basin_search(c: &mut Criterion) {
     let (map, z, _) = safeswitch::examples::find("planar-cubic").unwrap();
     let map = parse_map(map).unwrap();
     let z = parse_vector(z).unwrap();
+    // the level alone (P from the Lyapunov equation): 21 SDPs
+    let options = BasinOptions {
+        rel_tol: 1e-5,
+        shape: ShapeSearch::Fixed,
+        ..BasinOptions::default()
+    };
+    c.bench_function("basin_search_2d_cubic", |b| {
+        b.iter(|| certify_basin(black_box(&map), black_box(&z), &options).unwrap())
+    });
+    // with the shape search (V–s alternation until the area grows < 1 %)
     let options = BasinOptions {
         rel_tol: 1e-5,
         ..BasinOptions::default()
     };
-    c.bench_function("basin_search_2d_cubic", |b| {
+    c.bench_function("shape_search_2d_cubic", |b| {
         b.iter(|| certify_basin(black_box(&map), black_box(&z), &options).unwrap())
     });
 }
