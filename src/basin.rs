@@ -526,14 +526,14 @@ impl LevelProgram {
         let dummy = graded_basis(n, 0, 1);
         for row in &confinement.rows {
             let m = prog.gram(dummy.clone());
-            for a in 0..n {
+            for (a, &la) in row.iter().enumerate() {
                 for b in a..n {
                     prog.add_linear(
                         vec![(Entry::Gram(m, a, b), 1.0), (Entry::Gram(p, a, b), -1.0)],
                         0.0,
                     );
                 }
-                prog.add_linear(vec![(Entry::Gram(m, a, n), 1.0)], row[a]);
+                prog.add_linear(vec![(Entry::Gram(m, a, n), 1.0)], la);
             }
             prog.add_linear(vec![(Entry::Gram(m, n, n), 1.0)], 1.0 / c);
         }

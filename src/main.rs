@@ -321,14 +321,13 @@ fn roa(args: RoaArgs) -> Result<()> {
             .map(|c| format!("{:.4}", safeswitch::basin::volume(c)))
             .collect();
         println!(
-            "shape search (V–s alternation): {} kernel-checked iterates, {} {}: {}",
+            "shape search (V–s alternation): {} kernel-checked iterates, {} of {{V ≤ c}}: {}",
             basin.iterates.len(),
             if fixed_point.len() == 2 {
                 "area"
             } else {
                 "volume"
             },
-            "of {V ≤ c}",
             areas.join(" → ")
         );
     } else {

@@ -217,3 +217,44 @@ fn raised_nesting_level_is_rejected() {
         "nesting pair",
     );
 }
+
+/// The Lyapunov modes on the demo: `equation` is the level-only search of the Lyapunov
+/// equation's P (the previous behaviour, δ ≈ 2.03·10⁻⁴, N̄a = 3/4); `each` searches every
+/// shape and the shapes no longer nest; `common` uses one P for all three and beats `equation`;
+/// `auto` (the default) picks the best, here `common`.
+#[test]
+fn lyapunov_modes_on_the_demo() {
+    use safeswitch::library::LyapunovMode;
+    use safeswitch::rational::to_f64;
+    let (lib, auto, _) = demo();
+    assert_eq!(lib.settings.lyapunov, LyapunovMode::Auto);
+    let with = |m| {
+        let mut l = lib.clone();
+        l.settings.lyapunov = m;
+        certify_library(&l)
+    };
+    let eq = with(LyapunovMode::Equation).expect("equation certifies");
+    assert_eq!((eq.claims.na_num, eq.claims.na_den), (3, 4));
+    let d_eq = to_f64(&eq.claims.delta);
+    assert!((d_eq - 2.0345e-4).abs() < 1e-7, "δ(equation) = {d_eq}");
+    match with(LyapunovMode::Each) {
+        Err(e) => assert!(e.to_string().contains("no κ"), "{e}"),
+        Ok(c) => panic!("each-shape basins nested after all: {:?}", c.claims),
+    }
+    let common = with(LyapunovMode::Common).expect("common certifies");
+    let p0 = &common.basins[0].certificate.lyapunov;
+    assert!(
+        common.basins.iter().all(|b| &b.certificate.lyapunov == p0),
+        "common mode with different P"
+    );
+    assert!(common.claims.delta > eq.claims.delta);
+    assert_eq!(auto.claims, common.claims, "auto should pick common here");
+    // a mode the library file does not know is refused by name
+    let bad = std::fs::read_to_string("models/demo-three-gaits.toml")
+        .unwrap()
+        .replacen("[settings]", "[settings]\nlyapunov = \"diagonal\"", 1);
+    let err = safeswitch::library::parse(bad.as_bytes(), "bad.toml")
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("diagonal"), "{err}");
+}

@@ -252,11 +252,11 @@ impl SosProgram {
                 if !h.is_finite() || u.iter().any(|p| !p.is_finite()) {
                     return Err(SolveError::NonFinite(format!("identity {k}")));
                 }
-                for c in 0..u.len() {
-                    let hu = h.mul(&u[c]);
-                    for r in 0..=c {
+                for (c, uc) in u.iter().enumerate() {
+                    let hu = h.mul(uc);
+                    for (r, ur) in u.iter().enumerate().take(c + 1) {
                         let col = offsets[g.0] + svec_index(r, c);
-                        for (beta, v) in hu.mul(&u[r]).terms() {
+                        for (beta, v) in hu.mul(ur).terms() {
                             *index
                                 .entry(beta.clone())
                                 .or_default()
