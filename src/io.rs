@@ -1,6 +1,7 @@
 //! File input with a bound, file output that never leaves a partial file behind, and the
 //! check that an output directory is writable before any work starts.
 
+use safeswitch_kernel::read::not_regular;
 use std::io::{Read, Write};
 use std::path::Path;
 
@@ -25,33 +26,6 @@ pub fn shown(s: &str) -> String {
 /// [`shown`] of a path's display form.
 pub fn shown_path(p: &Path) -> String {
     shown(&p.display().to_string())
-}
-
-/// What a path names, when it is not a regular file.
-fn not_regular(t: &std::fs::FileType) -> Option<&'static str> {
-    if t.is_file() {
-        return None;
-    }
-    if t.is_dir() {
-        return Some("a directory");
-    }
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::FileTypeExt;
-        if t.is_fifo() {
-            return Some("a FIFO (named pipe)");
-        }
-        if t.is_char_device() {
-            return Some("a character device");
-        }
-        if t.is_block_device() {
-            return Some("a block device");
-        }
-        if t.is_socket() {
-            return Some("a socket");
-        }
-    }
-    Some("not a regular file")
 }
 
 /// Reads the regular file at `path`, at most `limit` bytes: a FIFO, a device (`/dev/zero`), a

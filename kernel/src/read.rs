@@ -11,7 +11,7 @@ use std::path::Path;
 pub const MAX_KEY_FILE_BYTES: u64 = 4096;
 
 /// What a path names, when it is not a regular file (`None` for a regular file).
-fn not_regular(t: &std::fs::FileType) -> Option<&'static str> {
+pub fn not_regular(t: &std::fs::FileType) -> Option<&'static str> {
     if t.is_file() {
         return None;
     }
