@@ -119,62 +119,53 @@ fn better(a: &Certified, b: &Certified) -> bool {
 /// Certifies a library (see ARCHITECTURE §4), choosing the Lyapunov matrices as its settings
 /// say ([`LyapunovMode`]).
 pub fn certify_library(lib: &Library) -> Result<Certified, CertifyError> {
-    let each = || -> Result<Certified, CertifyError> {
-        certify_basins(lib, basins_with(lib, None, ShapeSearch::default())?)
-    };
-    let equation = || -> Result<Certified, CertifyError> {
-        certify_basins(lib, basins_with(lib, None, ShapeSearch::Fixed)?)
-    };
-    // one P for all: each candidate (a primitive's searched or Lyapunov-equation P) in turn
-    let common = |seeds: &[&Certified]| -> Result<Certified, CertifyError> {
-        let mut candidates: Vec<Vec<Vec<Q>>> = Vec::new();
-        for c in seeds {
-            for b in &c.basins {
-                if !candidates.contains(&b.certificate.lyapunov) {
-                    candidates.push(b.certificate.lyapunov.clone());
-                }
-            }
-        }
-        let mut best: Option<Certified> = None;
-        let mut last = None;
-        for p in &candidates {
-            match basins_with(lib, Some(p), ShapeSearch::Fixed).and_then(|b| certify_basins(lib, b))
-            {
-                Ok(c) => {
-                    if best.as_ref().is_none_or(|b| better(&c, b)) {
-                        best = Some(c);
-                    }
-                }
-                Err(e) => last = Some(e),
-            }
-        }
-        best.ok_or_else(|| last.expect("at least one candidate"))
-    };
-    match lib.settings.lyapunov {
-        LyapunovMode::Each => each(),
-        LyapunovMode::Equation => equation(),
-        LyapunovMode::Common | LyapunovMode::Auto => {
-            let e = each();
-            let q = equation();
-            let seeds: Vec<&Certified> = e.iter().chain(q.iter()).collect();
-            if seeds.is_empty() {
-                // neither gave basins that certify: report the searched one's reason
-                return e;
-            }
-            let c = common(&seeds);
-            if lib.settings.lyapunov == LyapunovMode::Common {
-                return c;
-            }
-            let mut all: Vec<Certified> = [e, q, c].into_iter().filter_map(Result::ok).collect();
-            let mut best = all.remove(0);
-            for c in all {
-                if better(&c, &best) {
-                    best = c;
-                }
-            }
-            Ok(best)
+    let mode = lib.settings.lyapunov;
+    if mode == LyapunovMode::Equation {
+        return certify_basins(lib, basins_with(lib, None, ShapeSearch::Fixed)?);
+    }
+    let each = basins_with(lib, None, ShapeSearch::default());
+    if mode == LyapunovMode::Each {
+        return certify_basins(lib, each?);
+    }
+    let equation = basins_with(lib, None, ShapeSearch::Fixed);
+    // one P for all: every primitive's searched and Lyapunov-equation P in turn (whether or
+    // not those basins nest as they are), each used for every primitive
+    let mut candidates: Vec<Vec<Vec<Q>>> = Vec::new();
+    for b in each.iter().chain(equation.iter()).flatten() {
+        if !candidates.contains(&b.certificate.lyapunov) {
+            candidates.push(b.certificate.lyapunov.clone());
         }
     }
+    if candidates.is_empty() {
+        // neither search found basins (any basin would be a candidate): say why
+        return Err(each
+            .err()
+            .or(equation.err())
+            .expect("no basins without an error"));
+    }
+    let mut results: Vec<Result<Certified, CertifyError>> = candidates
+        .iter()
+        .map(|p| basins_with(lib, Some(p), ShapeSearch::Fixed).and_then(|b| certify_basins(lib, b)))
+        .collect();
+    if mode == LyapunovMode::Auto {
+        results.push(each.and_then(|b| certify_basins(lib, b)));
+        results.push(equation.and_then(|b| certify_basins(lib, b)));
+    }
+    let mut best: Option<Certified> = None;
+    let mut first_error = None;
+    for r in results {
+        match r {
+            Ok(c) => {
+                if best.as_ref().is_none_or(|b| better(&c, b)) {
+                    best = Some(c);
+                }
+            }
+            Err(e) => {
+                first_error.get_or_insert(e);
+            }
+        }
+    }
+    best.ok_or_else(|| first_error.expect("at least one candidate was tried"))
 }
 
 /// The switching bounds and the exact certificate for the given basins.
