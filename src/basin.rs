@@ -52,10 +52,6 @@ pub struct BasinOptions {
     /// Half-widths of a box around the fixed point the basin must stay inside (the region
     /// where a fitted map was sampled): caps the level at `min_i w_i² / (P⁻¹)_ii`.
     pub within_box: Option<Vec<f64>>,
-    /// Further region rows `ℓᵢ`: the basin must stay inside `{x : |ℓᵢᵀ(z − z*)| ≤ 1}` (a
-    /// parallelotope, e.g. a box in whitened coordinates); caps the level at
-    /// `min_i 1/(ℓᵢᵀP⁻¹ℓᵢ)`.
-    pub within_region: Option<Vec<Vec<f64>>>,
     /// An ellipse `{x : xᵀRx ≤ 1}` (`x = z − z*`, `R` symmetric positive definite) the basin
     /// must stay inside (an elliptic sampled region); caps the level at `1/λmax(RP⁻¹)`.
     pub within_ellipse: Option<Vec<Vec<f64>>>,
@@ -97,7 +93,6 @@ impl Default for BasinOptions {
             max_steps: 80,
             max_level: None,
             within_box: None,
-            within_region: None,
             within_ellipse: None,
             shape: ShapeSearch::default(),
         }
@@ -584,7 +579,7 @@ fn gamma_half_integer(x: f64) -> f64 {
     g
 }
 
-/// Where the basin must stay: `{x : |ℓᵢᵀx| ≤ 1 ∀i}` ∩ `{x : xᵀRx ≤ 1}`.
+/// Where the basin must stay: `{x : |ℓᵢᵀx| ≤ 1 ∀i}` (the box, `ℓᵢ = eᵢ/wᵢ`) ∩ `{x : xᵀRx ≤ 1}`.
 #[derive(Clone, Debug, Default)]
 struct Confinement {
     rows: Vec<Vec<f64>>,
@@ -593,7 +588,24 @@ struct Confinement {
 
 impl Confinement {
     fn new(options: &BasinOptions, n: usize) -> Result<Self, BasinError> {
-        let rows = region_rows(options, n)?.unwrap_or_default();
+        let mut rows = Vec::new();
+        if let Some(w) = &options.within_box {
+            if w.len() != n {
+                return Err(BasinError::Dimension(format!(
+                    "the box needs {n} half-widths"
+                )));
+            }
+            if w.iter().any(|x| !x.is_finite() || *x <= 0.0) {
+                return Err(BasinError::Dimension(
+                    "the box half-widths must be positive and finite".into(),
+                ));
+            }
+            for (i, wi) in w.iter().enumerate() {
+                let mut r = vec![0.0; n];
+                r[i] = 1.0 / wi;
+                rows.push(r);
+            }
+        }
         let ellipse = match &options.within_ellipse {
             None => None,
             Some(r) => {
@@ -614,9 +626,25 @@ impl Confinement {
         Ok(Confinement { rows, ellipse })
     }
 
-    /// The largest level `c` with `{xᵀPx ≤ c}` inside: `min(min_i 1/(ℓᵢᵀP⁻¹ℓᵢ), 1/λmax(RP⁻¹))`.
+    /// The largest level `c` with `{xᵀPx ≤ c}` inside: `min(min_i 1/(ℓᵢᵀP⁻¹ℓᵢ), 1/λmax(RP⁻¹))`;
+    /// `None` when nothing confines the basin.
     fn cap(&self, p: &DMatrix<f64>) -> Result<Option<f64>, BasinError> {
-        let mut cap = region_cap(p, Some(&self.rows))?.filter(|_| !self.rows.is_empty());
+        let mut cap: Option<f64> = None;
+        if !self.rows.is_empty() {
+            let inv = p
+                .clone()
+                .try_inverse()
+                .ok_or_else(|| BasinError::LyapunovNotPd("P is singular".into()))?;
+            cap = Some(
+                self.rows
+                    .iter()
+                    .map(|r| {
+                        let l = nalgebra::DVector::from_column_slice(r);
+                        1.0 / (l.transpose() * &inv * &l)[(0, 0)]
+                    })
+                    .fold(f64::INFINITY, f64::min),
+            );
+        }
         if let Some(r) = &self.ellipse {
             let g = p
                 .clone()
@@ -634,60 +662,10 @@ impl Confinement {
                 .copied()
                 .fold(f64::MIN, f64::max);
             let c = 1.0 / top;
-            cap = Some(cap.map_or(c, |x: f64| x.min(c)));
+            cap = Some(cap.map_or(c, |x| x.min(c)));
         }
         Ok(cap)
     }
-}
-
-/// The region rows `ℓᵢ` (the region is `{x : |ℓᵢᵀx| ≤ 1}`), from a box and/or given rows.
-fn region_rows(options: &BasinOptions, n: usize) -> Result<Option<Vec<Vec<f64>>>, BasinError> {
-    let mut rows = Vec::new();
-    if let Some(w) = &options.within_box {
-        if w.len() != n {
-            return Err(BasinError::Dimension(format!(
-                "the box needs {n} half-widths"
-            )));
-        }
-        if w.iter().any(|x| !x.is_finite() || *x <= 0.0) {
-            return Err(BasinError::Dimension(
-                "the box half-widths must be positive and finite".into(),
-            ));
-        }
-        for (i, wi) in w.iter().enumerate() {
-            let mut r = vec![0.0; n];
-            r[i] = 1.0 / wi;
-            rows.push(r);
-        }
-    }
-    if let Some(given) = &options.within_region {
-        for r in given {
-            if r.len() != n || r.iter().any(|x| !x.is_finite()) {
-                return Err(BasinError::Dimension(format!(
-                    "a region row needs {n} finite entries"
-                )));
-            }
-            rows.push(r.clone());
-        }
-    }
-    Ok(if rows.is_empty() { None } else { Some(rows) })
-}
-
-/// The largest level `c` with `{xᵀPx ≤ c}` inside the region: `min_i 1/(ℓᵢᵀP⁻¹ℓᵢ)`.
-fn region_cap(p: &DMatrix<f64>, rows: Option<&[Vec<f64>]>) -> Result<Option<f64>, BasinError> {
-    let Some(rows) = rows else { return Ok(None) };
-    let inv = p
-        .clone()
-        .try_inverse()
-        .ok_or_else(|| BasinError::LyapunovNotPd("P is singular".into()))?;
-    Ok(Some(
-        rows.iter()
-            .map(|r| {
-                let l = nalgebra::DVector::from_column_slice(r);
-                1.0 / (l.transpose() * &inv * &l)[(0, 0)]
-            })
-            .fold(f64::INFINITY, f64::min),
-    ))
 }
 
 /// The outcome of the float level search.

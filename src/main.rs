@@ -1072,15 +1072,16 @@ fn biped_truths(
     v: &kernel::verify::Verified,
     full_order: bool,
 ) -> Result<Vec<safeswitch::sim::Truth>> {
-    use safeswitch::biped::library::{BipedLibrarySettings, model_hash};
+    use safeswitch::biped::library::{BipedLibrarySettings, is_builtin_model, model_hash};
     use safeswitch::biped::{Biped, GaitFile, Mode, StepOptions};
     let file = GaitFile::builtin();
-    let want = model_hash(&file, &BipedLibrarySettings::default());
     let have = v.info.model["sha256"].as_str().unwrap_or("");
-    if have != want {
+    if !is_builtin_model(&file, have) {
+        let want = model_hash(&file, &BipedLibrarySettings::default());
         bail!(
-            "the certificate was made from a different biped model or gait file (model sha256 {have}, \
-             built-in {want}); its true maps are not available here"
+            "the certificate was made from a different biped model or gait file (model sha256 {}, \
+             built-in {want}); its true maps are not available here",
+            shown(have)
         );
     }
     let biped = std::sync::Arc::new(Biped::builtin());

@@ -254,3 +254,24 @@ fn the_region_growth_is_logged_monotone_and_confines_the_basins() {
         }
     }
 }
+
+/// `simulate` recognises the built-in model in a certificate made with any `--lyapunov` mode
+/// (it does not change the stride maps), and nothing else.
+#[test]
+fn the_builtin_model_is_recognised_under_every_lyapunov_mode_only() {
+    use safeswitch::biped::library::{is_builtin_model, model_hash};
+    let file = GaitFile::builtin();
+    for m in ["common", "each", "equation", "auto"] {
+        let s = BipedLibrarySettings {
+            lyapunov: m.into(),
+            ..BipedLibrarySettings::default()
+        };
+        assert!(is_builtin_model(&file, &model_hash(&file, &s)), "{m}");
+    }
+    let other = BipedLibrarySettings {
+        per_axis: 11,
+        ..BipedLibrarySettings::default()
+    };
+    assert!(!is_builtin_model(&file, &model_hash(&file, &other)));
+    assert!(!is_builtin_model(&file, ""));
+}

@@ -126,6 +126,19 @@ pub fn model_hash(gait_file: &GaitFile, settings: &BipedLibrarySettings) -> Stri
     ])
 }
 
+/// Whether `hash` is the model hash of the built-in robot and `gait_file` under the default
+/// settings with any Lyapunov mode (the one setting `certify --lyapunov` changes; it does not
+/// touch the stride maps, so the true maps of such a certificate are the built-in ones).
+pub fn is_builtin_model(gait_file: &GaitFile, hash: &str) -> bool {
+    ["common", "each", "equation", "auto"].iter().any(|m| {
+        let settings = BipedLibrarySettings {
+            lyapunov: (*m).into(),
+            ..BipedLibrarySettings::default()
+        };
+        model_hash(gait_file, &settings) == hash
+    })
+}
+
 /// What is fixed for a gait whatever region is sampled: its fixed point and force response.
 struct GaitSetup<'g> {
     gait: &'g Gait,
