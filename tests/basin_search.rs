@@ -246,26 +246,38 @@ fn max_level_caps_the_basin() {
     );
 }
 
+/// The level-only basin (Lyapunov-equation P) and the shape-searched one of a built-in example,
+/// under the same further options.
+fn fixed_and_searched(
+    map: &str,
+    z: &str,
+    options: BasinOptions,
+) -> (safeswitch::basin::Basin, safeswitch::basin::Basin) {
+    use safeswitch::basin::ShapeSearch;
+    use safeswitch::expr::{parse_map, parse_vector};
+    let map = parse_map(map).unwrap();
+    let z = parse_vector(z).unwrap();
+    let fixed = certify_basin(
+        &map,
+        &z,
+        &BasinOptions {
+            shape: ShapeSearch::Fixed,
+            ..options.clone()
+        },
+    )
+    .unwrap();
+    let searched = certify_basin(&map, &z, &options).unwrap();
+    (fixed, searched)
+}
+
 /// The shape search (V–s alternation) on every built-in example: every iterate is accepted by
 /// the kernel, volumes grow strictly, the result is the last iterate, and the searched basin is
 /// at least as large as the Lyapunov-equation basin with the level alone searched.
 #[test]
 fn shape_search_is_monotone_and_kernel_checked_on_every_example() {
-    use safeswitch::basin::{ShapeSearch, volume};
-    use safeswitch::expr::{parse_map, parse_vector};
+    use safeswitch::basin::volume;
     for (name, map, z, _) in safeswitch::examples::EXAMPLES {
-        let map = parse_map(map).unwrap();
-        let z = parse_vector(z).unwrap();
-        let fixed = certify_basin(
-            &map,
-            &z,
-            &BasinOptions {
-                shape: ShapeSearch::Fixed,
-                ..BasinOptions::default()
-            },
-        )
-        .unwrap();
-        let searched = certify_basin(&map, &z, &BasinOptions::default()).unwrap();
+        let (fixed, searched) = fixed_and_searched(map, z, BasinOptions::default());
         assert_eq!(fixed.iterates.len(), 1, "{name}: Fixed must not iterate");
         assert_eq!(
             searched.iterates.first().unwrap(),
@@ -291,21 +303,9 @@ fn shape_search_is_monotone_and_kernel_checked_on_every_example() {
 /// The benchmark cubic: the Lyapunov-equation P certifies area 1.52; the shape search ≥ 3.8.
 #[test]
 fn shape_search_on_the_planar_cubic_reaches_area_3_8() {
-    use safeswitch::basin::{ShapeSearch, volume};
-    use safeswitch::expr::{parse_map, parse_vector};
+    use safeswitch::basin::volume;
     let (map, z, _) = safeswitch::examples::find("planar-cubic").unwrap();
-    let map = parse_map(map).unwrap();
-    let z = parse_vector(z).unwrap();
-    let fixed = certify_basin(
-        &map,
-        &z,
-        &BasinOptions {
-            shape: ShapeSearch::Fixed,
-            ..BasinOptions::default()
-        },
-    )
-    .unwrap();
-    let searched = certify_basin(&map, &z, &BasinOptions::default()).unwrap();
+    let (fixed, searched) = fixed_and_searched(map, z, BasinOptions::default());
     let (a0, a1) = (volume(&fixed.certificate), volume(&searched.certificate));
     assert!((1.50..1.55).contains(&a0), "Lyapunov-equation area {a0}");
     assert!(a1 >= 3.8, "searched area {a1} < 3.8");
@@ -320,26 +320,14 @@ fn shape_search_on_the_planar_cubic_reaches_area_3_8() {
 /// the level-only basin in the same box.
 #[test]
 fn shape_search_respects_the_box() {
-    use safeswitch::basin::{ShapeSearch, volume};
-    use safeswitch::expr::{parse_map, parse_vector};
+    use safeswitch::basin::volume;
     let (map, z, _) = safeswitch::examples::find("planar-cubic").unwrap();
-    let map = parse_map(map).unwrap();
-    let z = parse_vector(z).unwrap();
     let w = vec![0.5, 0.9];
     let opts = BasinOptions {
         within_box: Some(w.clone()),
         ..BasinOptions::default()
     };
-    let fixed = certify_basin(
-        &map,
-        &z,
-        &BasinOptions {
-            shape: ShapeSearch::Fixed,
-            ..opts.clone()
-        },
-    )
-    .unwrap();
-    let searched = certify_basin(&map, &z, &opts).unwrap();
+    let (fixed, searched) = fixed_and_searched(map, z, opts);
     assert!(searched.iterates.len() > 1, "the box leaves room to grow");
     assert!(volume(&searched.certificate) > volume(&fixed.certificate));
     for it in &searched.iterates {
