@@ -103,14 +103,25 @@ pub enum LyapunovMode {
 }
 
 impl LyapunovMode {
+    pub const ALL: [LyapunovMode; 4] = [
+        LyapunovMode::Equation,
+        LyapunovMode::Each,
+        LyapunovMode::Common,
+        LyapunovMode::Auto,
+    ];
+
+    /// The name used in library files, on the command line and in certificates.
+    pub fn name(self) -> &'static str {
+        match self {
+            LyapunovMode::Equation => "equation",
+            LyapunovMode::Each => "each",
+            LyapunovMode::Common => "common",
+            LyapunovMode::Auto => "auto",
+        }
+    }
+
     pub fn parse(s: &str) -> Option<Self> {
-        Some(match s {
-            "equation" => LyapunovMode::Equation,
-            "each" => LyapunovMode::Each,
-            "common" => LyapunovMode::Common,
-            "auto" => LyapunovMode::Auto,
-            _ => return None,
-        })
+        Self::ALL.into_iter().find(|m| m.name() == s)
     }
 }
 

@@ -2,6 +2,8 @@
 //! certified; the fits stand for the true maps as well as their evidence says; the cache
 //! reproduces the samples.
 
+mod common;
+
 use num_rational::BigRational;
 use safeswitch::biped::library::{BipedLibrary, BipedLibrarySettings, build};
 use safeswitch::biped::{Biped, GaitFile, StepOptions};
@@ -186,10 +188,12 @@ fn the_reference_biped_certificate_verifies_and_is_reproduced() {
     let payload = base64::engine::general_purpose::STANDARD
         .decode(doc["payload"].as_str().unwrap())
         .unwrap();
-    assert!(
-        payload == fresh,
-        "re-certifying the built-in biped library changed the certificate body \
-         (regenerate certificates/biped3d.json with `certify` if the model or gaits changed)"
+    common::assert_reproduced(
+        "the built-in biped library",
+        &payload,
+        &fresh,
+        &v.claims,
+        &c.claims,
     );
 }
 

@@ -130,9 +130,9 @@ pub fn model_hash(gait_file: &GaitFile, settings: &BipedLibrarySettings) -> Stri
 /// settings with any Lyapunov mode (the one setting `certify --lyapunov` changes; it does not
 /// touch the stride maps, so the true maps of such a certificate are the built-in ones).
 pub fn is_builtin_model(gait_file: &GaitFile, hash: &str) -> bool {
-    ["common", "each", "equation", "auto"].iter().any(|m| {
+    crate::library::LyapunovMode::ALL.iter().any(|m| {
         let settings = BipedLibrarySettings {
-            lyapunov: (*m).into(),
+            lyapunov: m.name().into(),
             ..BipedLibrarySettings::default()
         };
         model_hash(gait_file, &settings) == hash

@@ -108,6 +108,7 @@ pub fn body_with(lib: &Library, c: &Certified, kind: &str, evidence: Value) -> V
             "decay": lib.settings.decay.as_ref().map(|e| e.to_string()).unwrap_or_else(|| "default".into()),
             "rel_tol_ppm": ((lib.settings.rel_tol * 1e6).round() as i64).to_string(),
             "na_denominator": lib.settings.na_denominator,
+            "lyapunov": lib.settings.lyapunov.name(),
         },
         "state_dimension": cert.primitives[0].fixed_point.len(),
         "primitives": primitives,

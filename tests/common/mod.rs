@@ -1,0 +1,82 @@
+//! Shared by the reference-certificate tests: byte identity where the producer's numerics take
+//! the same path as where the references were made, claim equality within a tolerance elsewhere.
+
+use safeswitch::rational::to_f64;
+use safeswitch_kernel::VerifiedClaims;
+
+/// Whether this machine runs the producer's floating point as the reference machine did: faer
+/// and clarabel dispatch their SIMD kernels at run time (pulp), and the highest path compiled in
+/// is x86-64 with AVX2 and FMA (`x86-v3`; `x86-v4` is not enabled). Every x86-64 CPU with those
+/// takes that path; other CPUs (no AVX2/FMA, or not x86-64) take another, whose rounding can
+/// differ in the last bits.
+pub fn same_simd_path() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// The reference payload must be reproduced byte for byte on the reference SIMD path; on any
+/// other path the claims must agree: names, N̄0 and N̄a exactly, every rational claim within a
+/// relative 1e-6.
+pub fn assert_reproduced(
+    what: &str,
+    reference_payload: &[u8],
+    fresh_payload: &[u8],
+    reference: &VerifiedClaims,
+    fresh: &VerifiedClaims,
+) {
+    if reference_payload == fresh_payload {
+        return;
+    }
+    assert!(
+        !same_simd_path(),
+        "re-certifying {what} changed the certificate body (regenerate it with `certify` if the \
+         model, gaits or producer changed)"
+    );
+    eprintln!(
+        "note: {what}: not byte-identical on this CPU (another SIMD path than the reference \
+         machine's); comparing the claims within 1e-6"
+    );
+    if let Err(e) = claims_agree(reference, fresh) {
+        panic!("{what}: {e}");
+    }
+}
+
+/// Names, N̄0 and N̄a exactly, every rational claim within a relative 1e-6.
+pub fn claims_agree(reference: &VerifiedClaims, fresh: &VerifiedClaims) -> Result<(), String> {
+    if reference.names != fresh.names {
+        return Err(format!("names {:?} vs {:?}", reference.names, fresh.names));
+    }
+    if reference.n0 != fresh.n0
+        || (reference.na_num, reference.na_den) != (fresh.na_num, fresh.na_den)
+    {
+        return Err("N̄0 or N̄a differ".into());
+    }
+    let close = |label: &str, a: &num_rational::BigRational, b: &num_rational::BigRational| {
+        let (a, b) = (to_f64(a), to_f64(b));
+        if (a - b).abs() <= 1e-6 * a.abs().max(b.abs()) {
+            Ok(())
+        } else {
+            Err(format!("{label} {a} vs {b}"))
+        }
+    };
+    close("λ", &reference.decay, &fresh.decay)?;
+    close("κ", &reference.kappa, &fresh.kappa)?;
+    close("ω", &reference.omega, &fresh.omega)?;
+    close("μ", &reference.mu, &fresh.mu)?;
+    close("r*", &reference.r_star, &fresh.r_star)?;
+    close("ε", &reference.epsilon, &fresh.epsilon)?;
+    close("δ", &reference.delta, &fresh.delta)?;
+    if reference.levels.len() != fresh.levels.len() {
+        return Err("a different number of levels".into());
+    }
+    for (a, b) in reference.levels.iter().zip(&fresh.levels) {
+        close("a level", a, b)?;
+    }
+    Ok(())
+}
