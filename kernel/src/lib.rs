@@ -33,7 +33,7 @@ pub use psd::{PsdError, check_pd, check_psd, check_symmetric};
 pub use read::{MAX_KEY_FILE_BYTES, read_file_bounded};
 pub use sos::{
     BasinCertificate, Gram, KernelError, check_basin, check_equal, check_gram, check_lower_bound,
-    check_sos,
+    check_map_limits, check_sos,
 };
 pub use switching::{
     Disturbance, PairBound, SwitchingCertificate, VerifiedClaims, check_switching,

@@ -287,22 +287,29 @@ pub fn shifted_map(map: &[Poly], fixed_point: &[BigRational]) -> Result<Vec<Poly
     Ok(out)
 }
 
-/// Checks a [`BasinCertificate`] exactly.
-pub fn check_basin(cert: &BasinCertificate, limits: &Limits) -> Result<(), KernelError> {
-    let n = cert.fixed_point.len();
+/// The size limits on a map and its fixed point that [`check_basin`] enforces before any
+/// arithmetic: dimension, shape, terms, degree and bits of every component, and the cost of
+/// expanding V∘ρ̃. A producer calls it before solving anything, so that a map the kernel would
+/// refuse is refused first, with the same message.
+pub fn check_map_limits(
+    map: &[Poly],
+    fixed_point: &[BigRational],
+    limits: &Limits,
+) -> Result<(), KernelError> {
+    let n = fixed_point.len();
     if n == 0 || n > limits.max_nvars {
         return Err(KernelError::Limit {
             context: "state".into(),
             what: format!("dimension {n} outside 1..={}", limits.max_nvars),
         });
     }
-    if cert.map.len() != n {
+    if map.len() != n {
         return Err(shape(
             "map",
-            format!("{} components for a {n}-dimensional state", cert.map.len()),
+            format!("{} components for a {n}-dimensional state", map.len()),
         ));
     }
-    for (i, f) in cert.map.iter().enumerate() {
+    for (i, f) in map.iter().enumerate() {
         if f.nvars() != n {
             return Err(shape(
                 "map",
@@ -311,10 +318,10 @@ pub fn check_basin(cert: &BasinCertificate, limits: &Limits) -> Result<(), Kerne
         }
         limits.check_poly(&format!("map component {i}"), f)?;
     }
-    for (i, x) in cert.fixed_point.iter().enumerate() {
+    for (i, x) in fixed_point.iter().enumerate() {
         limits.check_rational(&format!("fixed point component {i}"), x)?;
     }
-    let d = cert.map.iter().map(Poly::degree).max().unwrap_or(0);
+    let d = map.iter().map(Poly::degree).max().unwrap_or(0);
     let expanded = Limits::monomial_count(n, 2 * d);
     // The products behind V∘ρ̃: about n² · C(n + d, n)² coefficient multiplications.
     let work = Limits::monomial_count(n, d)
@@ -330,8 +337,7 @@ pub fn check_basin(cert: &BasinCertificate, limits: &Limits) -> Result<(), Kerne
         });
     }
     // Shifting by z* multiplies coefficient sizes by up to d · Σ bits(z*).
-    let shift_bits: u64 = cert
-        .fixed_point
+    let shift_bits: u64 = fixed_point
         .iter()
         .map(|x| x.numer().bits() + x.denom().bits())
         .sum::<u64>()
@@ -354,6 +360,13 @@ pub fn check_basin(cert: &BasinCertificate, limits: &Limits) -> Result<(), Kerne
             ),
         });
     }
+    Ok(())
+}
+
+/// Checks a [`BasinCertificate`] exactly.
+pub fn check_basin(cert: &BasinCertificate, limits: &Limits) -> Result<(), KernelError> {
+    check_map_limits(&cert.map, &cert.fixed_point, limits)?;
+    let n = cert.fixed_point.len();
     limits.check_rational("decay λ", &cert.decay)?;
     limits.check_rational("level c", &cert.level)?;
     limits.check_matrix("P", &cert.lyapunov)?;

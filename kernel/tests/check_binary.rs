@@ -41,3 +41,19 @@ fn rejects_a_tampered_certificate_and_bad_usage() {
         .unwrap();
     assert_eq!(o.status.code(), Some(2));
 }
+
+#[test]
+fn help_prints_usage_and_exits_0() {
+    for flag in ["--help", "-h"] {
+        let o = Command::new(env!("CARGO_BIN_EXE_safeswitch-check"))
+            .arg(flag)
+            .output()
+            .unwrap();
+        let out = String::from_utf8_lossy(&o.stdout);
+        assert_eq!(o.status.code(), Some(0), "{flag}: {out}");
+        assert!(
+            out.starts_with("usage: safeswitch-check CERT.json KEY.pub") && out.contains("exit 0"),
+            "{out}"
+        );
+    }
+}

@@ -10,10 +10,25 @@ use safeswitch_kernel::{
 };
 use std::path::Path;
 
+const USAGE: &str = "\
+usage: safeswitch-check CERT.json KEY.pub
+
+Checks a safeswitch certificate with nothing but the exact kernel: the Ed25519 signature of
+the envelope CERT.json under the public key KEY.pub, then every claim of the body (basins,
+switching bounds, dwell time, disturbance margin) in rational arithmetic.
+Prints VERIFIED and the claim (exit 0), or REJECTED and the failed obligation (exit 1);
+wrong arguments exit 2.";
+
 fn main() {
     let args: Vec<String> = std::env::args().collect();
+    if args.len() == 2 && matches!(args[1].as_str(), "-h" | "--help") {
+        // a closed stdout is not a reason to panic
+        use std::io::Write;
+        let _ = writeln!(std::io::stdout(), "{USAGE}");
+        return;
+    }
     if args.len() != 3 {
-        eprintln!("usage: safeswitch-check CERT.json KEY.pub");
+        eprintln!("usage: safeswitch-check CERT.json KEY.pub (--help for more)");
         std::process::exit(2);
     }
     let run = || -> Result<String, String> {
