@@ -87,9 +87,51 @@ pub fn parse_polynomial(text: &str, nvars: usize) -> Result<Polynomial<BigRation
         if neg {
             coeff = -coeff;
         }
+        if !finite(&coeff) {
+            return Err(err(format!(
+                "the coefficient of the term {:?} is not finite in floating point (|c| > {:e}; \
+                 the SoS search solves in f64)",
+                term.trim(),
+                f64::MAX
+            )));
+        }
         p.add_term(Monomial::new(exps), coeff);
     }
+    if let Some((m, _)) = p.terms().find(|(_, c)| !finite(c)) {
+        return Err(err(format!(
+            "the terms in {} add up to a coefficient that is not finite in floating point \
+             (|c| > {:e})",
+            monomial_text(m.exponents()),
+            f64::MAX
+        )));
+    }
     Ok(p)
+}
+
+/// Whether `c` is inside the range of f64 (the producer's numerics see it as a number).
+fn finite(c: &BigRational) -> bool {
+    crate::rational::to_f64(c).is_finite()
+}
+
+/// `x0^2*x1` for exponents `[2, 1]`; `1` for the constant monomial.
+fn monomial_text(e: &[u32]) -> String {
+    let f: Vec<String> = e
+        .iter()
+        .enumerate()
+        .filter(|(_, k)| **k > 0)
+        .map(|(i, k)| {
+            if *k == 1 {
+                format!("x{i}")
+            } else {
+                format!("x{i}^{k}")
+            }
+        })
+        .collect();
+    if f.is_empty() {
+        "1".into()
+    } else {
+        f.join("*")
+    }
 }
 
 /// Parses a map given as `;`-separated component polynomials.
@@ -102,11 +144,21 @@ pub fn parse_map(text: &str) -> Result<Vec<Polynomial<BigRational>>, ExprError> 
 /// Parses a `,`-separated vector of exact numbers.
 pub fn parse_vector(text: &str) -> Result<Vec<BigRational>, ExprError> {
     text.split(',')
-        .map(|t| {
-            parse_rational(t.trim()).map_err(|e| ExprError {
+        .enumerate()
+        .map(|(i, t)| {
+            let err = |why: String| ExprError {
                 text: text.to_string(),
-                why: e.to_string(),
-            })
+                why,
+            };
+            let x = parse_rational(t.trim()).map_err(|e| err(e.to_string()))?;
+            if !finite(&x) {
+                return Err(err(format!(
+                    "component {i} ({:?}) is not finite in floating point (|x| > {:e})",
+                    t.trim(),
+                    f64::MAX
+                )));
+            }
+            Ok(x)
         })
         .collect()
 }
@@ -131,8 +183,33 @@ mod tests {
 
     #[test]
     fn bad_input_is_named() {
-        for bad in ["", "x2", "0.5*", "nan*x0", "inf", "x0^-1", "1/0*x0"] {
+        for bad in [
+            "",
+            "x2",
+            "0.5*",
+            "nan*x0",
+            "inf",
+            "x0^-1",
+            "1/0*x0",
+            "1e400*x0",
+            "1e200*1e200",
+            "-1e309",
+        ] {
             assert!(parse_polynomial(bad, 2).is_err(), "{bad:?} accepted");
         }
+        let e = parse_polynomial("1/2*x0 + 1e400*x0^2", 1).unwrap_err();
+        assert!(
+            e.why.contains("\"1e400*x0^2\"") && e.why.contains("not finite"),
+            "{e}"
+        );
+        let big = "1e308*x0 + 1e308*x0";
+        let e = parse_polynomial(big, 1).unwrap_err();
+        assert!(e.why.contains("x0") && e.why.contains("not finite"), "{e}");
+        assert!(
+            parse_vector("0,1e400")
+                .unwrap_err()
+                .why
+                .contains("component 1")
+        );
     }
 }

@@ -238,6 +238,29 @@ pub fn design_gait(
     search: &Search<'_>,
     opts: &StepOptions,
 ) -> Result<(GaitEntry, FixedPoint), String> {
+    design_gait_with_progress(biped, posture, target, search, opts, &mut |_: &Progress| {})
+}
+
+/// Where a gait design stands: objective evaluations so far (of `max_evals`), the best
+/// objective value so far (∞ while no evaluation was feasible), and the time it has taken.
+#[derive(Clone, Copy, Debug)]
+pub struct Progress {
+    pub evals: usize,
+    pub max_evals: usize,
+    pub best: f64,
+    pub elapsed: std::time::Duration,
+}
+
+/// [`design_gait`], calling `progress` after the first evaluation and then whenever
+/// `PROGRESS_INTERVAL` has passed since the last call.
+pub fn design_gait_with_progress(
+    biped: &Biped,
+    posture: &Posture,
+    target: &Target,
+    search: &Search<'_>,
+    opts: &StepOptions,
+    progress: &mut dyn FnMut(&Progress),
+) -> Result<(GaitEntry, FixedPoint), String> {
     let Search {
         base,
         knobs,
@@ -245,10 +268,13 @@ pub fn design_gait(
         max_evals,
     } = *search;
     let mut z_guess = z0;
+    let start = std::time::Instant::now();
+    let mut last: Option<std::time::Instant> = None;
+    let (mut evals, mut best) = (0usize, f64::INFINITY);
     let (x, _, _) = nelder_mead(
         |x| {
             let shapes = apply(base, knobs, x);
-            match evaluate(biped, posture, &shapes, z_guess, opts) {
+            let v = match evaluate(biped, posture, &shapes, z_guess, opts) {
                 Ok((_, fp)) => {
                     let v = objective(target, &fp);
                     if v.is_finite() {
@@ -257,7 +283,21 @@ pub fn design_gait(
                     v
                 }
                 Err(_) => f64::INFINITY,
+            };
+            evals += 1;
+            if v < best {
+                best = v;
             }
+            if last.is_none_or(|t| t.elapsed() >= PROGRESS_INTERVAL) {
+                last = Some(std::time::Instant::now());
+                progress(&Progress {
+                    evals,
+                    max_evals,
+                    best,
+                    elapsed: start.elapsed(),
+                });
+            }
+            v
         },
         &vec![0.0; knobs.len()],
         &vec![0.05; knobs.len()],
@@ -274,6 +314,9 @@ pub fn design_gait(
         fp,
     ))
 }
+
+/// How often [`design_gait_with_progress`] reports.
+pub const PROGRESS_INTERVAL: std::time::Duration = std::time::Duration::from_secs(3);
 
 /// The default design: the straight gait first, then the two turning gaits from it with an
 /// antisymmetric change between the left and right steps.
@@ -303,7 +346,19 @@ pub fn design_library(
         z0: [0.0, 1.2],
         max_evals,
     };
-    let (g1, fp1) = design_gait(biped, &posture, &straight, &search, opts)?;
+    let report = |name: &str, p: &Progress, log: &mut dyn FnMut(&str)| {
+        log(&format!(
+            "{name}: {} evaluations so far (budget {}), best objective {:.6e}, {:.0} s",
+            p.evals,
+            p.max_evals,
+            p.best,
+            p.elapsed.as_secs_f64()
+        ));
+    };
+    let (g1, fp1) =
+        design_gait_with_progress(biped, &posture, &straight, &search, opts, &mut |p| {
+            report("G1", p, &mut log)
+        })?;
     log(&format!(
         "G1: z* = {:?}, spectral radius {:.3}",
         fp1.z, fp1.spectral_radius
@@ -327,7 +382,10 @@ pub fn design_library(
             z0: fp1.z,
             max_evals,
         };
-        let (g, fp) = design_gait(biped, &posture, &target, &search, opts)?;
+        let (g, fp) =
+            design_gait_with_progress(biped, &posture, &target, &search, opts, &mut |p| {
+                report(&target.name, p, &mut log)
+            })?;
         log(&format!(
             "{}: z* = {:?}, spectral radius {:.3}, heading {:.2}°/stride",
             g.name,

@@ -107,6 +107,24 @@ pub fn dynamics_json(
     rbd::bias(model, &qv, &qdv, &mut ws, &mut bias);
     let mut g = DVector::zeros(n);
     rbd::gravity_torques(model, &qv, &mut ws, &mut g);
+    let bad: Vec<&str> = [
+        ("the mass matrix D(q)", d.iter().all(|x| x.is_finite())),
+        (
+            "the bias C(q, q̇)q̇ + G(q)",
+            bias.iter().all(|x| x.is_finite()),
+        ),
+        ("the gravity torques G(q)", g.iter().all(|x| x.is_finite())),
+    ]
+    .into_iter()
+    .filter(|(_, ok)| !ok)
+    .map(|(what, _)| what)
+    .collect();
+    if !bad.is_empty() {
+        return Err(format!(
+            "not finite at this --q/--qd: {} (overflow; give joint values of a physical size)",
+            bad.join(" and ")
+        ));
+    }
     let rows: Vec<Vec<f64>> = (0..n)
         .map(|i| (0..n).map(|j| d[(i, j)]).collect())
         .collect();
