@@ -15,17 +15,35 @@ use std::path::PathBuf;
 #[command(
     name = "safeswitch",
     version,
-    about = "Certified safe switching among dynamical movement primitives"
+    about = "Certified safe switching among dynamical movement primitives (the gaits of a 3D biped)",
+    after_help = WORKFLOW
 )]
 struct Cli {
     #[command(subcommand)]
     command: Command,
 }
 
+const WORKFLOW: &str = "\
+Workflow:
+  1. safeswitch certify --out cert.json
+       Without --library: the built-in 3D biped's three gaits (stride maps sampled on the
+       true dynamics and cached, fitted, SoS basins, switching bounds, kernel check; ~1 min).
+       --library FILE.toml certifies a polynomial library instead. Writes the signed
+       certificate and its public key beside it (cert.pub); --key KEY signs with your key.
+  2. safeswitch verify --cert cert.json --pubkey cert.pub
+       The exact kernel re-checks the signature and every claim, and states the claim.
+  3. safeswitch simulate --cert cert.json --pubkey cert.pub
+       Random admissible switching and disturbances on the true maps. Defaults: 10,000 runs x
+       200 strides for a polynomial library; 200 runs x 20 strides for a biped certificate
+       (true stride maps, ~5-10 ms per stride). An estimate is printed before it starts.
+Also: roa (one basin of a polynomial map), biped (gaits, stride map, dynamics, design),
+keygen (a key for certify --key), examples. `safeswitch COMMAND --help` describes each flag.";
+
 #[derive(Subcommand)]
 enum Command {
     /// Make an Ed25519 signing key: the secret at KEY (mode 0600) and the public key at KEY.pub.
     Keygen {
+        /// Path of the secret key (written with mode 0600); the public key goes to PATH.pub.
         #[arg(long)]
         out: PathBuf,
     },
@@ -33,6 +51,7 @@ enum Command {
     Certify(CertifyArgs),
     /// Verify a certificate: signature and every exact claim, by the kernel.
     Verify {
+        /// The signed certificate (from `certify`).
         #[arg(long)]
         cert: PathBuf,
         /// The trusted public key (secure mode). Without it, the .pub file beside the
@@ -95,10 +114,12 @@ enum BipedCommand {
     },
     /// Re-run the gait design (Nelder–Mead on the constraint shapes) and write a gait file.
     Design {
+        /// Where to write the gait file, e.g. my-gaits.toml (use it with `--gaits`; writing over
+        /// models/biped3d-gaits.toml replaces the shipped gaits).
         #[arg(long)]
         out: PathBuf,
-        /// Objective evaluations per gait (100 made models/biped3d-gaits.toml).
-        #[arg(long, default_value_t = 100)]
+        /// Objective evaluations per gait (100 made models/biped3d-gaits.toml; ~1.5 s each).
+        #[arg(long, default_value_t = 100, value_parser = positive_count, allow_negative_numbers = true)]
         evals: usize,
     },
 }
@@ -128,30 +149,37 @@ struct CertifyArgs {
     /// How the Lyapunov matrices are chosen: `each` (every primitive's P searched for the
     /// largest basin), `common` (one P for all), `equation` (each from its discrete Lyapunov
     /// equation, level only), `auto` (all three, the best N̄0, then N̄a, then δ). Default: the
-    /// library's setting (`auto` for a TOML library, `each` for the built-in biped).
-    #[arg(long, value_parser = ["auto", "each", "common", "equation"])]
+    /// library's setting (`auto` for a TOML library, `common` for the built-in biped).
+    #[arg(long, value_parser = ["auto", "each", "common", "equation"], allow_hyphen_values = true)]
     lyapunov: Option<String>,
 }
 
 #[derive(clap::Args)]
 struct SimulateArgs {
+    /// The signed certificate to simulate (from `certify`); it is verified first, as by `verify`.
     #[arg(long)]
     cert: PathBuf,
     /// Trusted public key; default: the .pub beside the certificate (as `verify`).
     #[arg(long)]
     pubkey: Option<PathBuf>,
-    #[arg(long, default_value_t = 10_000)]
-    runs: usize,
-    #[arg(long, default_value_t = 200)]
-    strides: usize,
-    #[arg(long, default_value_t = 1)]
+    /// Number of runs (each: a random initial state, switching signal and disturbance).
+    /// Default: 10000 for a polynomial library; 200 for a biped certificate (true maps).
+    #[arg(long, value_parser = positive_count, allow_negative_numbers = true)]
+    runs: Option<usize>,
+    /// Strides per run. Default: 200 for a polynomial library; 20 for a biped certificate
+    /// (24 with --leader).
+    #[arg(long, value_parser = positive_count, allow_negative_numbers = true)]
+    strides: Option<usize>,
+    /// Seed of the random streams (run i draws from stream i, so results do not depend on the
+    /// number of threads).
+    #[arg(long, default_value_t = 1, value_parser = seed_value, allow_negative_numbers = true)]
     seed: u64,
     /// F: disturbances |d| ≤ F·δ. Inside the certificate: F ≤ 1 for exact maps; for a biped
     /// certificate (true maps within e_p of the fits, empirically) F ≤ 1 − e_p/δ, the default.
-    #[arg(long)]
+    #[arg(long, value_name = "F", value_parser = disturbance_factor, allow_negative_numbers = true)]
     disturbance: Option<f64>,
-    /// Only this kind of disturbance: random, constant or adversarial (default: all, in turn).
-    #[arg(long)]
+    /// Only this kind of disturbance (default: all, in turn).
+    #[arg(long, value_parser = ["random", "constant", "adversarial", "all"])]
     disturbance_kind: Option<String>,
     /// Switch at every stride regardless of the dwell-time bound (a negative control).
     #[arg(long)]
@@ -170,14 +198,14 @@ struct SimulateArgs {
     /// `straight` (the leader walks straight at the gait speed) or `curve`. Prints the drift
     /// with G1 alone against the switching supervisor (the paper's Φ rule gated by the
     /// certificate's dwell time) and writes the figures under --figures.
-    #[arg(long)]
+    #[arg(long, value_parser = ["straight", "curve"])]
     leader: Option<String>,
     /// Directory for the leader experiment's figures (path, switching signal, z on the basins).
     #[arg(long, default_value = "figures")]
     figures: PathBuf,
     /// Leader impedance gains K,N (N/m, N·s/m); default 0.3,0.3 (peak force below 1 N: the
-    /// gaits' basins are small).
-    #[arg(long)]
+    /// gaits' basins are small). Only with --leader.
+    #[arg(long, requires = "leader", allow_hyphen_values = true)]
     leader_gains: Option<String>,
 }
 
@@ -187,20 +215,46 @@ struct RoaArgs {
     #[arg(long, conflicts_with_all = ["map", "fixed_point"])]
     example: Option<String>,
     /// The map, components separated by ';', e.g. "1/2*x0 + x0^2" (exact coefficients).
-    #[arg(long, requires = "fixed_point")]
+    #[arg(long, requires = "fixed_point", allow_hyphen_values = true)]
     map: Option<String>,
-    /// The fixed point, comma separated exact numbers, e.g. "0,0".
-    #[arg(long)]
+    /// The fixed point, comma separated exact numbers, e.g. "0,0" or "-0.03,1.19".
+    #[arg(long, allow_hyphen_values = true)]
     fixed_point: Option<String>,
     /// Decay factor λ ∈ (0,1) (default: halfway between the linear rate and 1).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     decay: Option<String>,
     /// Lyapunov matrix P, rows separated by ';' (default: discrete Lyapunov solution).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     lyapunov: Option<String>,
     /// Write the exact certificate as JSON (atomically).
     #[arg(long)]
     out: Option<PathBuf>,
+}
+
+/// `--runs`, `--strides`, `--evals`: a whole number ≥ 1.
+fn positive_count(s: &str) -> Result<usize, String> {
+    match s.trim().parse::<usize>() {
+        Ok(n) if n >= 1 => Ok(n),
+        _ => Err(format!("must be a whole number ≥ 1, not {s:?}")),
+    }
+}
+
+/// `--seed`: a whole number in 0..=2^64−1.
+fn seed_value(s: &str) -> Result<u64, String> {
+    s.trim()
+        .parse::<u64>()
+        .map_err(|_| format!("must be a whole number from 0 to {}, not {s:?}", u64::MAX))
+}
+
+/// `--disturbance`: a finite number ≥ 0.
+fn disturbance_factor(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(f) if f >= 0.0 && f.is_finite() => Ok(f),
+        Ok(_) => Err(format!(
+            "must be a finite number ≥ 0 (F in |d| ≤ F·δ), not {s:?}"
+        )),
+        Err(_) => Err(format!("not a number: {s:?}")),
+    }
 }
 
 fn main() {
@@ -279,6 +333,7 @@ fn roa(args: RoaArgs) -> Result<()> {
     };
     let map = parse_map(&map_text)?;
     let fixed_point = parse_vector(&z_text)?;
+    check_map_limits("--map", &map, &fixed_point)?;
     let mut options = BasinOptions::default();
     if let Some(d) = &args.decay {
         options.decay = Some(parse_vector(d)?.pop().context("empty --decay")?);
@@ -378,6 +433,25 @@ fn roa(args: RoaArgs) -> Result<()> {
     Ok(())
 }
 
+/// The kernel's size limits on a map and its fixed point, checked before any SDP is solved
+/// (the kernel would refuse the certificate at the end otherwise, after all the work).
+fn check_map_limits(
+    what: &str,
+    map: &[safeswitch::poly::Polynomial<BigRational>],
+    fixed_point: &[BigRational],
+) -> Result<()> {
+    let kmap: Vec<kernel::Poly> = map
+        .iter()
+        .map(safeswitch::sos::round::kernel_poly)
+        .collect();
+    kernel::check_map_limits(&kmap, fixed_point, &kernel::Limits::default()).map_err(|e| {
+        anyhow::anyhow!(
+            "{what}: refused before solving, the exact kernel would not accept it: {e} \
+             (kernel/src/limits.rs)"
+        )
+    })
+}
+
 /// A library file, read with a bound; names with control characters (which the kernel would
 /// refuse in the certificate) are refused here, before any work, shown escaped.
 fn load_library(path: &std::path::Path) -> Result<safeswitch::library::Library> {
@@ -398,6 +472,13 @@ fn load_library(path: &std::path::Path) -> Result<safeswitch::library::Library> 
             shown_path(path),
             shown(&p.name)
         );
+    }
+    for p in &lib.primitives {
+        check_map_limits(
+            &format!("{}: primitive {}", shown_path(path), shown(&p.name)),
+            &p.map,
+            &p.fixed_point,
+        )?;
     }
     Ok(lib)
 }
@@ -636,22 +717,12 @@ fn verify_file(
 
 fn simulate(args: SimulateArgs) -> Result<()> {
     use safeswitch::sim::{self, BatchSettings, Disturbance, Switching};
-    if let Some(f) = args.disturbance
-        && !(f >= 0.0 && f.is_finite())
-    {
-        bail!("--disturbance must be a finite number ≥ 0, not {f}");
-    }
-    if args.runs == 0 || args.strides == 0 {
-        bail!("--runs and --strides must be positive");
-    }
     let kind = match args.disturbance_kind.as_deref() {
         None | Some("all") => None,
         Some("random") => Some(Disturbance::Random),
         Some("constant") => Some(Disturbance::Constant),
         Some("adversarial") => Some(Disturbance::Adversarial),
-        Some(other) => {
-            bail!("--disturbance-kind {other:?}: expected random, constant, adversarial or all")
-        }
+        Some(other) => unreachable!("clap checked --disturbance-kind {other:?}"),
     };
     let v = verify_file(&args.cert, args.pubkey.as_deref())?;
     let mut sys = sim::System::new(&v.certificate, &v.claims);
@@ -691,9 +762,20 @@ fn simulate(args: SimulateArgs) -> Result<()> {
         1.0
     };
     let factor = args.disturbance.unwrap_or(f_inside);
+    // The true biped maps cost ~5–10 ms a stride: the polynomial defaults (2 million strides)
+    // would run for hours, so a biped certificate gets smaller defaults, said so.
+    let (default_runs, default_strides) = if is_biped { (200, 20) } else { (10_000, 200) };
+    let runs = args.runs.unwrap_or(default_runs);
+    let strides = args.strides.unwrap_or(default_strides);
+    let defaults_note = match (is_biped, args.runs.is_none(), args.strides.is_none()) {
+        (true, true, true) => " (the biped defaults: no --runs or --strides given)",
+        (true, true, false) => " (--runs: the biped default)",
+        (true, false, true) => " (--strides: the biped default)",
+        _ => "",
+    };
     let settings = BatchSettings {
-        runs: args.runs,
-        strides: args.strides,
+        runs,
+        strides,
         seed: args.seed,
         disturbance_factor: factor,
         ignore_dwell: args.ignore_dwell,
@@ -701,9 +783,9 @@ fn simulate(args: SimulateArgs) -> Result<()> {
     };
     let inside = !args.ignore_dwell && factor <= f_inside;
     println!(
-        "simulating {} runs × {} strides, seed {}, disturbances |d| ≤ {}·δ = {:.3e}{} — {} the certificate",
-        args.runs,
-        args.strides,
+        "simulating {} runs × {} strides{defaults_note}, seed {}, disturbances |d| ≤ {}·δ = {:.3e}{} — {} the certificate",
+        runs,
+        strides,
         args.seed,
         factor,
         factor * sys.delta,
@@ -714,24 +796,28 @@ fn simulate(args: SimulateArgs) -> Result<()> {
         },
         if inside { "inside" } else { "OUTSIDE" }
     );
-    use std::io::IsTerminal;
-    let tty = std::io::stderr().is_terminal() && args.runs >= 1000;
-    let total = args.runs;
-    let bar = move |done: usize| {
-        if tty && (done.is_multiple_of((total / 50).max(1)) || done == total) {
-            let filled = done * 40 / total;
-            eprint!(
-                "\r[{}{}] {done}/{total}",
-                "#".repeat(filled),
-                " ".repeat(40 - filled)
-            );
-            if done == total {
-                eprintln!();
-            }
-        }
-    };
+    // An estimate before starting: a few strides timed at the fixed points, times the strides
+    // to run, over the threads the batch uses.
+    let per_stride = seconds_per_stride(&sys);
+    let threads = std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .min(runs);
+    let total_strides = runs as f64 * strides as f64;
+    let estimate = total_strides * per_stride / threads as f64;
+    println!(
+        "estimated run time: {} ({} strides at {} each, timed at the fixed points, on {threads} threads)",
+        fmt_seconds(estimate),
+        runs * strides,
+        fmt_seconds(per_stride)
+    );
+    let bar = run_progress_bar(runs as u64);
     let t = std::time::Instant::now();
-    let report = sim::batch(&sys, &settings, Some(&bar));
+    let report = sim::batch(
+        &sys,
+        &settings,
+        Some(&|done: usize| bar.set_position(done as u64)),
+    );
+    bar.finish_and_clear();
     let elapsed = t.elapsed().as_secs_f64();
     println!(
         "escapes from ∩ int Bp: {} of {} runs{}",
@@ -757,10 +843,15 @@ fn simulate(args: SimulateArgs) -> Result<()> {
         report.greedy_runs,
         report.inadmissible_runs
     );
-    println!("{elapsed:.2} s");
+    println!(
+        "ran {runs} runs × {strides} strides in {} ({:.0} strides/s; estimated {})",
+        fmt_seconds(elapsed),
+        total_strides / elapsed.max(1e-9),
+        fmt_seconds(estimate)
+    );
     if let Some(path) = &args.svg {
         let mut traces = Vec::new();
-        for i in 0..6.min(args.runs) {
+        for i in 0..6.min(runs) {
             let mut rng = sim::rng::Rng::stream(args.seed, i as u64);
             let switching = if args.ignore_dwell {
                 Switching::IgnoreDwell
@@ -777,7 +868,7 @@ fn simulate(args: SimulateArgs) -> Result<()> {
             let signal = sim::generate_signal(
                 &mut rng,
                 sys.prims.len(),
-                args.strides.min(60),
+                strides.min(60),
                 sys.bucket(),
                 switching,
             );
@@ -838,6 +929,56 @@ fn simulate(args: SimulateArgs) -> Result<()> {
         );
     }
     Ok(())
+}
+
+/// Seconds per stride of `sys`'s maps (the true ones where it has them), timed at the fixed
+/// points: at least three strides of each primitive, and at least 2 ms in all.
+fn seconds_per_stride(sys: &safeswitch::sim::System) -> f64 {
+    let mut out = vec![0.0; sys.n];
+    let t = std::time::Instant::now();
+    let mut k = 0usize;
+    while k < 3 * sys.prims.len() || (k < 100_000 && t.elapsed().as_secs_f64() < 0.002) {
+        let p = &sys.prims[k % sys.prims.len()];
+        p.step(&p.center, &mut out);
+        k += 1;
+    }
+    t.elapsed().as_secs_f64() / k as f64
+}
+
+/// `0.35 ms`, `12.4 s`, `3 min 20 s`, `2 h 05 min`.
+fn fmt_seconds(s: f64) -> String {
+    if s < 1.0 {
+        format!("{:.2} ms", 1e3 * s)
+    } else if s < 60.0 {
+        format!("{s:.1} s")
+    } else if s < 3600.0 {
+        format!("{} min {:02} s", (s / 60.0) as u64, (s % 60.0) as u64)
+    } else {
+        format!(
+            "{} h {:02} min",
+            (s / 3600.0) as u64,
+            ((s % 3600.0) / 60.0) as u64
+        )
+    }
+}
+
+/// Progress of a batch of runs on a terminal (stderr): rate and ETA, redrawn every second;
+/// hidden off a terminal (the summary line after the batch says what was run and how fast).
+fn run_progress_bar(runs: u64) -> indicatif::ProgressBar {
+    use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+    use std::io::IsTerminal;
+    if !std::io::stderr().is_terminal() {
+        return ProgressBar::hidden();
+    }
+    let style = ProgressStyle::with_template(
+        "[{bar:40}] {pos}/{len} runs, {per_sec}, {elapsed_precise} elapsed, eta {eta}",
+    )
+    .map(|s| s.progress_chars("=> "))
+    .unwrap_or_else(|_| ProgressStyle::default_bar());
+    let bar =
+        ProgressBar::with_draw_target(Some(runs), ProgressDrawTarget::stderr()).with_style(style);
+    bar.enable_steady_tick(std::time::Duration::from_secs(1));
+    bar
 }
 
 /// Eigenvalues `(re, im)` as `0.1234` or `0.1234+0.0567i`.
@@ -925,13 +1066,9 @@ fn leader_experiment(
             radius: 8.0,
             turn_left: true,
         },
-        other => bail!("--leader {other:?}: expected straight or curve"),
+        other => unreachable!("clap checked --leader {other:?}"),
     };
-    let strides = if args.strides == 200 {
-        24
-    } else {
-        args.strides
-    };
+    let strides = args.strides.unwrap_or(24);
     let mode = if args.full_order {
         Mode::FullOrder
     } else {
