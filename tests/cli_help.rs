@@ -184,7 +184,10 @@ fn negative_values_are_values_where_valid() {
     ]);
     assert!(!o.status.success());
     assert!(!err.contains("unexpected argument"), "{err}");
-    assert!(err.contains("P is not symmetric positive definite"), "{err}");
+    assert!(
+        err.contains("P is not symmetric positive definite"),
+        "{err}"
+    );
 }
 
 #[test]
