@@ -37,7 +37,10 @@ pub struct BipedLibrarySettings {
     pub coefficient_bits: u32,
     /// Force magnitude of the sensitivity probe, N.
     pub force_probe: f64,
-    /// Common decay λ of the basin search ("auto" when None).
+    /// Common decay λ of the basin search ("auto" — halfway between each V's linear rate and
+    /// 1 — when None). The default 13/20 is below "auto"'s 4/5: the biped's basins are limited
+    /// by the sampled regions, not by the SoS, so a faster decay costs almost no basin and
+    /// halves N̄a = ln μ / ln(ε/λ) (README, "the decay λ").
     pub decay: Option<String>,
     /// κ: "auto" (largest N̄0, then smallest N̄a), "max-margin" (largest nesting slack, hence
     /// δ) or an exact number.
@@ -67,7 +70,7 @@ impl Default for BipedLibrarySettings {
             max_degree: 6,
             coefficient_bits: 40,
             force_probe: 5.0,
-            decay: None,
+            decay: Some("13/20".into()),
             kappa: "max-margin".into(),
             epsilon: Some("19/20".into()),
             rtol: 1e-11,
