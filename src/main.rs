@@ -883,11 +883,15 @@ fn simulate(args: SimulateArgs) -> Result<()> {
             );
             traces.push(trace);
         }
+        let name = args
+            .cert
+            .file_stem()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
         let title = format!(
-            "{} — {} runs shown, F = {}",
-            shown_path(&args.cert),
+            "{name}: {} runs shown, F = {}",
             traces.len(),
-            factor
+            sim::svg::sig3(factor)
         );
         match sim::svg::figure(&sys, &traces, &title) {
             Some(svg) => {
@@ -1171,20 +1175,28 @@ fn leader_experiment(
     };
     write(
         &format!("leader-{kind}-path.svg"),
-        leader::path_svg(
+        leader::top_view_svg(
             &[
-                ("G1 alone", &run_single),
-                ("paper's rule", &run_paper),
-                ("certified supervisor", run_switch_gated),
-            ],
+                ("G1 alone", &run_single, &fell_single),
+                ("paper's rule", &run_paper, &fell_paper),
+                ("certified supervisor", run_switch_gated, &fell_switch),
+            ]
+            .map(|(name, run, fell)| leader::TopViewRun {
+                name,
+                run,
+                fell_at: fell.as_ref().map(|(k, _)| *k),
+            }),
             &format!("leader ({kind}): pelvis paths, top view"),
         ),
     )?;
     write(
         &format!("leader-{kind}-signal.svg"),
-        leader::signal_svg(
-            run_switch_gated,
-            "certified supervisor: switching signal σ(k)",
+        leader::signals_svg(
+            &[
+                ("paper's rule", &run_paper),
+                ("certified supervisor", run_switch_gated),
+            ],
+            &format!("leader ({kind}): switching signal σ(k)"),
         ),
     )?;
     let trace: Vec<(usize, Vec<f64>)> = run_switch_gated

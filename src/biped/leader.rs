@@ -7,7 +7,7 @@
 //! `σ(k+1) = sign(Φ_k) + 1` (0 = G0 clockwise, 1 = G1 straight, 2 = G2 counter-clockwise).
 //!
 //! [`run`] walks a [`Scenario`] stride by stride with the force acting continuously,
-//! [`path_svg`] and [`signal_svg`] draw the result (top view in the style of the paper's
+//! [`top_view_svg`] and [`signals_svg`] draw the result (top view in the style of the paper's
 //! Figs. 5–6, and the switching signal), and [`check_run`] confronts a run with basin
 //! ellipses and an average-dwell-time constraint (the certificate's inputs, passed in by the
 //! caller).
@@ -711,22 +711,38 @@ pub fn check_run(
     }
 }
 
-const RUN_COLORS: [&str; 6] = [
-    "#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b",
+/// Line styles of the strategies, in the order given: stroke colour, width, dash pattern
+/// (solid, dashed, dotted), so that colour can keep meaning the active gait.
+const RUN_STYLES: [(&str, f64, &str); 3] = [
+    ("#000000", 2.4, ""),
+    ("#666666", 2.0, "9,5"),
+    ("#000000", 2.6, "0.1,5"),
 ];
 /// The same per-primitive colours as the Fig.-4 figure (`sim::svg`).
 const GAIT_COLORS: [&str; 3] = ["#d62728", "#1f77b4", "#2ca02c"];
+const GAIT_NAMES: [&str; 3] = ["G0 (right)", "G1 (straight)", "G2 (left)"];
+/// The leader's path: a light orange band; its position at each stride start: dark dots.
+const LEADER_BAND: &str = "#f4a460";
+const LEADER_DOT: &str = "#8b4500";
 
-fn escape(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-        .replace('"', "&quot;")
+use crate::sim::svg::{escape, nice_ticks};
+
+fn style_attrs(i: usize) -> String {
+    let (c, w, dash) = RUN_STYLES[i % RUN_STYLES.len()];
+    let mut a = format!(r#"stroke="{c}" stroke-width="{w}""#);
+    if !dash.is_empty() {
+        let _ = write!(a, r#" stroke-dasharray="{dash}" stroke-linecap="round""#);
+    }
+    a
 }
 
-fn tick_label(v: f64) -> String {
-    let t = format!("{v:.1}");
-    if t == "-0.0" { "0.0".into() } else { t }
+fn cross(x: f64, y: f64, size: f64) -> String {
+    let h = size / 2.0;
+    format!(
+        r#"<path d="M{:.1},{:.1} l{size},{size} m-{size},0 l{size},-{size}" stroke="black" stroke-width="3"/>"#,
+        x - h,
+        y - h
+    )
 }
 
 /// Screen points `x,y`, dropping those within half a pixel of the last one kept.
@@ -743,10 +759,60 @@ fn thin(points: impl Iterator<Item = (f64, f64)>) -> Vec<String> {
     out
 }
 
-/// Top view (X right, Y up, equal scales): the leader's path dashed, each run's pelvis path
-/// as one polyline in its own colour, stance feet as small squares, the start of each stride
-/// as a dot coloured by the active gait (G0 red, G1 blue, G2 green), and a legend.
+/// A legend of `<g class="entry">` groups (sample, then text), stacked downwards.
+struct Legend {
+    body: String,
+    y: f64,
+}
+
+impl Legend {
+    fn entry(&mut self, sample: &str, label: &str, note: Option<&str>) {
+        let _ = write!(
+            self.body,
+            r#"<g class="entry" transform="translate(0,{:.0})">{sample}<text x="32" y="4">{}</text>"#,
+            self.y,
+            escape(label)
+        );
+        for (i, n) in note.unwrap_or_default().lines().enumerate() {
+            let _ = write!(
+                self.body,
+                r##"<text x="32" y="{}" font-size="11" fill="#444444">{}</text>"##,
+                19 + 14 * i,
+                escape(n)
+            );
+            self.y += 14.0;
+        }
+        self.body.push_str("</g>\n");
+        self.y += 19.0;
+    }
+}
+
+/// One strategy of the top view: its name, its run, and the stride it fell at (if it did).
+pub struct TopViewRun<'a> {
+    pub name: &'a str,
+    pub run: &'a LeaderRun,
+    pub fell_at: Option<usize>,
+}
+
+/// [`top_view_svg`] for runs that did not fall.
 pub fn path_svg(runs: &[(&str, &LeaderRun)], title: &str) -> String {
+    let runs: Vec<TopViewRun> = runs
+        .iter()
+        .map(|(name, run)| TopViewRun {
+            name,
+            run,
+            fell_at: None,
+        })
+        .collect();
+    top_view_svg(&runs, title)
+}
+
+/// Top view (x forward, y left, equal scales, metres): the leader's path as a light band with
+/// its position at each stride start as dots, each strategy's pelvis path as one polyline in its
+/// own line style (solid, dashed, dotted), stance feet as small grey squares, the start of each
+/// stride as a dot coloured by the active gait (G0 red, G1 blue, G2 green), a labelled cross
+/// where a run fell, and a legend right of the plot area.
+pub fn top_view_svg(runs: &[TopViewRun], title: &str) -> String {
     let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
     let mut grow = |p: [f64; 2]| {
         x0 = x0.min(p[0]);
@@ -754,12 +820,12 @@ pub fn path_svg(runs: &[(&str, &LeaderRun)], title: &str) -> String {
         y0 = y0.min(p[1]);
         y1 = y1.max(p[1]);
     };
-    for (_, r) in runs {
-        for p in &r.path {
+    for t in runs {
+        for p in &t.run.path {
             grow(p.pelvis);
             grow(p.leader);
         }
-        for f in &r.feet {
+        for f in &t.run.feet {
             grow(*f);
         }
     }
@@ -769,13 +835,14 @@ pub fn path_svg(runs: &[(&str, &LeaderRun)], title: &str) -> String {
     let span = (x1 - x0).max(y1 - y0).max(0.5);
     let pad = 0.06 * span;
     let (x0, x1, y0, y1) = (x0 - pad, x1 + pad, y0 - pad, y1 + pad);
-    let (pw, m) = (720.0_f64, 60.0_f64);
-    let scale = (pw - 2.0 * m) / (x1 - x0).max(y1 - y0);
-    let w = 2.0 * m + scale * (x1 - x0);
-    let h = 2.0 * m + scale * (y1 - y0) + 20.0 * runs.len() as f64 + 10.0;
-    let plot_bottom = m + scale * (y1 - y0);
-    let sx = |x: f64| m + (x - x0) * scale;
-    let sy = |y: f64| plot_bottom - (y - y0) * scale;
+    let (ml, mt, side) = (70.0_f64, 50.0_f64, 560.0_f64);
+    let scale = side / (x1 - x0).max(y1 - y0);
+    let (pw, ph) = (scale * (x1 - x0), scale * (y1 - y0));
+    let lx = ml + pw + 24.0;
+    let w = lx + 350.0;
+    let h = (mt + ph + 56.0).max(mt + 60.0 + 34.0 * runs.len() as f64 + 19.0 * 7.0);
+    let sx = |x: f64| ml + (x - x0) * scale;
+    let sy = |y: f64| mt + ph - (y - y0) * scale;
     let mut s = String::new();
     let _ = writeln!(
         s,
@@ -784,31 +851,33 @@ pub fn path_svg(runs: &[(&str, &LeaderRun)], title: &str) -> String {
     let _ = writeln!(s, r#"<rect width="100%" height="100%" fill="white"/>"#);
     let _ = writeln!(
         s,
-        r#"<text x="{:.1}" y="24" text-anchor="middle" font-size="15">{}</text>"#,
-        w / 2.0,
+        r#"<text x="{:.1}" y="28" text-anchor="middle" font-size="15">{}</text>"#,
+        ml + pw / 2.0,
         escape(title)
     );
-    let _ = writeln!(
-        s,
-        r#"<rect x="{m}" y="{m}" width="{:.1}" height="{:.1}" fill="none" stroke="black"/>"#,
-        scale * (x1 - x0),
-        scale * (y1 - y0)
-    );
-    // Grid ticks every `tick` metres.
-    let tick = [0.1, 0.2, 0.5, 1.0, 2.0, 5.0]
-        .into_iter()
-        .find(|t| (x1 - x0).max(y1 - y0) / t <= 12.0)
-        .unwrap_or(10.0);
+    // Grid and nice ticks, the same step on both axes.
+    // About 8 ticks on the shorter axis, at most about 20 on the longer one.
+    let raw = ((x1 - x0).min(y1 - y0) / 8.0).max((x1 - x0).max(y1 - y0) / 20.0);
+    let (t, decimals) = nice_ticks(0.0, 10.0 * raw, 10);
+    let tick = t.get(1).copied().unwrap_or(1.0);
+    let label = |v: f64| {
+        let t = format!("{v:.decimals$}");
+        if t.starts_with('-') && t[1..].chars().all(|c| c == '0' || c == '.') {
+            t[1..].to_string()
+        } else {
+            t
+        }
+    };
     let mut gx = (x0 / tick).ceil() * tick;
     while gx <= x1 {
         let _ = writeln!(
             s,
-            r##"<line x1="{0:.1}" y1="{1:.1}" x2="{0:.1}" y2="{2:.1}" stroke="#dddddd"/><text x="{0:.1}" y="{3:.1}" text-anchor="middle">{4}</text>"##,
+            r##"<line x1="{0:.1}" y1="{1:.1}" x2="{0:.1}" y2="{2:.1}" stroke="#e4e4e4"/><text class="tick" x="{0:.1}" y="{3:.1}" text-anchor="middle">{4}</text>"##,
             sx(gx),
-            m,
-            plot_bottom,
-            plot_bottom + 16.0,
-            tick_label(gx)
+            mt,
+            mt + ph,
+            mt + ph + 17.0,
+            label(gx)
         );
         gx += tick;
     }
@@ -816,46 +885,84 @@ pub fn path_svg(runs: &[(&str, &LeaderRun)], title: &str) -> String {
     while gy <= y1 {
         let _ = writeln!(
             s,
-            r##"<line x1="{0:.1}" y1="{1:.1}" x2="{2:.1}" y2="{1:.1}" stroke="#dddddd"/><text x="{3:.1}" y="{4:.1}" text-anchor="end">{5}</text>"##,
-            m,
+            r##"<line x1="{0:.1}" y1="{1:.1}" x2="{2:.1}" y2="{1:.1}" stroke="#e4e4e4"/><text class="tick" x="{3:.1}" y="{4:.1}" text-anchor="end">{5}</text>"##,
+            ml,
             sy(gy),
-            m + scale * (x1 - x0),
-            m - 6.0,
+            ml + pw,
+            ml - 7.0,
             sy(gy) + 4.0,
-            tick_label(gy)
+            label(gy)
         );
         gy += tick;
     }
-    // Leader's path (of the longest run; all runs of one figure share it), dashed.
-    if let Some((_, r)) = runs.iter().max_by_key(|(_, r)| r.path.len()) {
-        let pts = thin(r.path.iter().map(|p| (sx(p.leader[0]), sy(p.leader[1]))));
+    let _ = writeln!(
+        s,
+        r#"<text x="{:.1}" y="{:.1}" text-anchor="middle">x [m]</text>"#,
+        ml + pw / 2.0,
+        mt + ph + 40.0
+    );
+    let yl = mt + ph / 2.0;
+    let _ = writeln!(
+        s,
+        r#"<text x="18" y="{yl:.1}" text-anchor="middle" transform="rotate(-90 18 {yl:.1})">y [m]</text>"#
+    );
+    // Leader's path (of the longest run; all runs of one figure share it) and its position at
+    // each stride start.
+    if let Some(t) = runs.iter().max_by_key(|t| t.run.path.len()) {
+        let pts = thin(
+            t.run
+                .path
+                .iter()
+                .map(|p| (sx(p.leader[0]), sy(p.leader[1]))),
+        );
         let _ = writeln!(
             s,
-            r#"<path d="M{}" fill="none" stroke="black" stroke-width="1.5" stroke-dasharray="8,5"/>"#,
+            r#"<path class="leader" d="M{}" fill="none" stroke="{LEADER_BAND}" stroke-width="8" stroke-opacity="0.55" stroke-linecap="round"/>"#,
             pts.join(" L")
         );
+        let mut k = usize::MAX;
+        for p in &t.run.path {
+            if p.stride != k {
+                k = p.stride;
+                let _ = writeln!(
+                    s,
+                    r#"<circle class="leader-stride" cx="{:.1}" cy="{:.1}" r="2.2" fill="{LEADER_DOT}"/>"#,
+                    sx(p.leader[0]),
+                    sy(p.leader[1])
+                );
+            }
+        }
     }
-    for (i, (name, r)) in runs.iter().enumerate() {
-        let c = RUN_COLORS[i % RUN_COLORS.len()];
-        let pts = thin(r.path.iter().map(|p| (sx(p.pelvis[0]), sy(p.pelvis[1]))));
-        let _ = writeln!(
-            s,
-            r#"<polyline points="{}" fill="none" stroke="{c}" stroke-width="2"/>"#,
-            pts.join(" ")
-        );
-        for f in &r.feet {
+    for t in runs {
+        for f in &t.run.feet {
             let _ = writeln!(
                 s,
-                r#"<rect x="{:.1}" y="{:.1}" width="4" height="4" fill="{c}" fill-opacity="0.6"/>"#,
+                r##"<rect x="{:.1}" y="{:.1}" width="4" height="4" fill="#888888" fill-opacity="0.5"/>"##,
                 sx(f[0]) - 2.0,
                 sy(f[1]) - 2.0
             );
         }
+    }
+    for (i, t) in runs.iter().enumerate() {
+        let pts = thin(
+            t.run
+                .path
+                .iter()
+                .map(|p| (sx(p.pelvis[0]), sy(p.pelvis[1]))),
+        );
+        let _ = writeln!(
+            s,
+            r#"<polyline points="{}" fill="none" {}/>"#,
+            pts.join(" "),
+            style_attrs(i)
+        );
+    }
+    for t in runs {
         let mut k = usize::MAX;
-        for p in &r.path {
+        for p in &t.run.path {
             if p.stride != k {
                 k = p.stride;
-                let g = r.strides[k].gait;
+                let g = t.run.strides[k].gait;
                 let _ = writeln!(
                     s,
                     r#"<circle cx="{:.1}" cy="{:.1}" r="3" fill="{}"/>"#,
@@ -865,36 +972,106 @@ pub fn path_svg(runs: &[(&str, &LeaderRun)], title: &str) -> String {
                 );
             }
         }
-        let ly = plot_bottom + 36.0 + 20.0 * i as f64;
+    }
+    let mut falls = 0;
+    for t in runs {
+        let (Some(k), Some(last)) = (t.fell_at, t.run.path.last()) else {
+            continue;
+        };
+        falls += 1;
+        let (x, y) = (sx(last.pelvis[0]), sy(last.pelvis[1]));
+        let right = x < ml + pw - 150.0;
         let _ = writeln!(
             s,
-            r#"<line x1="{m}" y1="{ly:.1}" x2="{:.1}" y2="{ly:.1}" stroke="{c}" stroke-width="3"/><text x="{:.1}" y="{:.1}">{} (pelvis; final lateral error {:+.3} m, peak force {:.1} N)</text>"#,
-            m + 24.0,
-            m + 30.0,
-            ly + 4.0,
-            escape(name),
-            r.final_lateral_error,
-            r.peak_force
+            r#"<g class="fall">{}<text x="{:.1}" y="{:.1}" text-anchor="{}" font-weight="bold">{} falls (stride {k})</text></g>"#,
+            cross(x, y, 14.0),
+            if right { x + 12.0 } else { x - 12.0 },
+            y + 24.0,
+            if right { "start" } else { "end" },
+            escape(t.name)
         );
     }
-    let ly = plot_bottom + 44.0 + 20.0 * runs.len() as f64;
     let _ = writeln!(
         s,
-        r#"<text x="{:.1}" y="{:.1}" text-anchor="end">dashed: leader; dots: stride start (G0 red, G1 blue, G2 green); X forward, Y left (m)</text>"#,
-        w - 10.0,
-        ly - 4.0
+        r#"<rect id="plot-area" x="{ml}" y="{mt}" width="{pw:.1}" height="{ph:.1}" fill="none" stroke="black"/>"#
+    );
+    // Legend.
+    let mut lg = Legend {
+        body: String::new(),
+        y: 0.0,
+    };
+    for (i, t) in runs.iter().enumerate() {
+        let same = runs[..i]
+            .iter()
+            .find(|u| u.run.path == t.run.path)
+            .map(|u| format!("\nsame path as {}", u.name))
+            .unwrap_or_default();
+        lg.entry(
+            &format!(r#"<line x1="0" y1="0" x2="26" y2="0" {}/>"#, style_attrs(i)),
+            t.name,
+            Some(&format!(
+                "final lateral error {:+.3} m, peak force {:.2} N{same}",
+                t.run.final_lateral_error, t.run.peak_force
+            )),
+        );
+    }
+    lg.entry(
+        &format!(
+            r#"<line x1="0" y1="0" x2="26" y2="0" stroke="{LEADER_BAND}" stroke-width="8" stroke-opacity="0.55"/>"#
+        ),
+        "leader's path",
+        None,
+    );
+    lg.entry(
+        &format!(r#"<circle cx="13" cy="0" r="2.2" fill="{LEADER_DOT}"/>"#),
+        "leader at each stride start",
+        None,
+    );
+    for (g, name) in GAIT_NAMES.iter().enumerate() {
+        lg.entry(
+            &format!(
+                r#"<circle cx="13" cy="0" r="3" fill="{}"/>"#,
+                GAIT_COLORS[g]
+            ),
+            &format!("stride start, {name} active"),
+            None,
+        );
+    }
+    lg.entry(
+        r##"<rect x="11" y="-2" width="4" height="4" fill="#888888" fill-opacity="0.5"/>"##,
+        "stance foot (one per step)",
+        None,
+    );
+    if falls > 0 {
+        lg.entry(&cross(13.0, 0.0, 12.0), "fall (last pelvis position)", None);
+    }
+    let _ = writeln!(
+        s,
+        "<g id=\"legend\" transform=\"translate({lx:.1},{:.1})\" font-size=\"12\">\n{}</g>",
+        mt + 8.0,
+        lg.body
     );
     s.push_str("</svg>\n");
     s
 }
 
-/// The switching signal σ_k against the stride index k, as a step plot.
+/// [`signals_svg`] with one panel.
 pub fn signal_svg(run: &LeaderRun, title: &str) -> String {
-    let sig = run.signal();
-    let n = sig.len().max(1) as f64;
-    let (w, h, m) = (640.0_f64, 260.0_f64, 50.0_f64);
-    let sx = |k: f64| m + k / n * (w - 2.0 * m);
-    let sy = |g: f64| h - m - g / 2.0 * (h - 2.0 * m);
+    signals_svg(&[("σ(k)", run)], title)
+}
+
+/// The switching signals σ_k against the stride index k as step plots, one labelled panel per
+/// run, stacked top to bottom in the order given.
+pub fn signals_svg(rows: &[(&str, &LeaderRun)], title: &str) -> String {
+    let n = rows
+        .iter()
+        .map(|(_, r)| r.strides.len())
+        .max()
+        .unwrap_or(0)
+        .max(1) as f64;
+    let (w, ml, mr, mt, ph, gap) = (660.0_f64, 56.0, 20.0, 40.0, 110.0_f64, 42.0);
+    let h = mt + rows.len() as f64 * (ph + gap) + 30.0;
+    let sx = |k: f64| ml + k / n * (w - ml - mr);
     let mut s = String::new();
     let _ = writeln!(
         s,
@@ -907,45 +1084,57 @@ pub fn signal_svg(run: &LeaderRun, title: &str) -> String {
         w / 2.0,
         escape(title)
     );
-    let mut pts = Vec::new();
-    for (k, &g) in sig.iter().enumerate() {
-        pts.push(format!("{:.1},{:.1}", sx(k as f64), sy(g as f64)));
-        pts.push(format!("{:.1},{:.1}", sx(k as f64 + 1.0), sy(g as f64)));
-    }
-    let _ = writeln!(
-        s,
-        r##"<polyline points="{}" fill="none" stroke="#1f77b4" stroke-width="2"/>"##,
-        pts.join(" ")
-    );
-    let _ = writeln!(
-        s,
-        r#"<rect x="{m}" y="{m}" width="{}" height="{}" fill="none" stroke="black"/>"#,
-        w - 2.0 * m,
-        h - 2.0 * m
-    );
-    for g in 0..3 {
+    let (ticks, _) = nice_ticks(0.0, n, 8);
+    for (i, (name, run)) in rows.iter().enumerate() {
+        let top = mt + gap - 14.0 + i as f64 * (ph + gap);
+        let sy = |g: f64| top + ph - 10.0 - g / 2.0 * (ph - 20.0);
+        let sig = run.signal();
         let _ = writeln!(
             s,
-            r#"<text x="{:.1}" y="{:.1}" text-anchor="end">G{g}</text>"#,
-            m - 6.0,
-            sy(g as f64) + 4.0
+            r#"<text class="panel-label" x="{ml}" y="{:.1}" font-weight="bold">{}<tspan font-weight="normal" dx="6">({} switches)</tspan></text>"#,
+            top - 6.0,
+            escape(name),
+            run.switch_count()
         );
-    }
-    let step = (sig.len() / 10).max(1);
-    for k in (0..=sig.len()).step_by(step) {
         let _ = writeln!(
             s,
-            r#"<text x="{:.1}" y="{:.1}" text-anchor="middle">{k}</text>"#,
-            sx(k as f64),
-            h - m + 16.0
+            r#"<rect x="{ml}" y="{top:.1}" width="{}" height="{ph}" fill="none" stroke="black"/>"#,
+            w - ml - mr
         );
+        for (g, c) in GAIT_COLORS.iter().enumerate() {
+            let _ = writeln!(
+                s,
+                r##"<line x1="{ml}" y1="{0:.1}" x2="{1}" y2="{0:.1}" stroke="#e4e4e4"/><text x="{2:.1}" y="{3:.1}" text-anchor="end" fill="{c}">G{g}</text>"##,
+                sy(g as f64),
+                w - mr,
+                ml - 6.0,
+                sy(g as f64) + 4.0
+            );
+        }
+        let mut pts = Vec::new();
+        for (k, &g) in sig.iter().enumerate() {
+            pts.push(format!("{:.1},{:.1}", sx(k as f64), sy(g as f64)));
+            pts.push(format!("{:.1},{:.1}", sx(k as f64 + 1.0), sy(g as f64)));
+        }
+        let _ = writeln!(
+            s,
+            r##"<polyline points="{}" fill="none" stroke="#222222" stroke-width="2"/>"##,
+            pts.join(" ")
+        );
+        for &k in &ticks {
+            let _ = writeln!(
+                s,
+                r#"<text class="tick" x="{:.1}" y="{:.1}" text-anchor="middle" font-size="11">{k}</text>"#,
+                sx(k),
+                top + ph + 14.0
+            );
+        }
     }
     let _ = writeln!(
         s,
-        r#"<text x="{}" y="{}" text-anchor="middle">stride k ({} switches)</text>"#,
+        r#"<text x="{}" y="{}" text-anchor="middle">stride k</text>"#,
         w / 2.0,
-        h - 12.0,
-        run.switch_count()
+        h - 10.0
     );
     s.push_str("</svg>\n");
     s
