@@ -539,7 +539,14 @@ fn certify(args: CertifyArgs) -> Result<()> {
     // result, not computed twice
     let c = match biped_lib.as_ref().and_then(|b| b.certified.clone()) {
         Some(c) => c,
-        None => safeswitch::certify::certify_library(&lib)?,
+        None => {
+            eprintln!(
+                "certifying {} primitives: basins by SoS (Lyapunov mode {}), then the switching bounds …",
+                lib.primitives.len(),
+                lib.settings.lyapunov.name()
+            );
+            safeswitch::certify::certify_library(&lib)?
+        }
     };
     let delta_f = safeswitch::rational::to_f64(&c.claims.delta);
     let body = match &biped_lib {
@@ -617,12 +624,12 @@ fn certify(args: CertifyArgs) -> Result<()> {
     if let Some(b) = &biped_lib {
         println!();
         println!(
-            "{:<6} {:>7} {:>9} {:>6} {:>12} {:>12} {:>14}",
+            "{:<6} {:>7} {:>9} {:>6} {:>12} {:>12} {:>18}",
             "gait", "degree", "samples", "fell", "held-out", "e_p", "S [rad/(N·s²)]"
         );
         for e in &b.evidence {
             println!(
-                "{:<6} {:>7} {:>9} {:>6} {:>12.3e} {:>12.3e} {:>14.4e}",
+                "{:<6} {:>7} {:>9} {:>6} {:>12.3e} {:>12.3e} {:>18.4e}",
                 e.name,
                 e.fit.degree,
                 e.fit.train_samples + e.fit.heldout_samples,
@@ -678,6 +685,11 @@ fn certify(args: CertifyArgs) -> Result<()> {
     } else {
         println!("signed with key id {}", kernel::envelope::key_id(&public));
     }
+    println!(
+        "next: safeswitch verify --cert {} --pubkey {}   (then `simulate --cert …`)",
+        shown_path(&args.out),
+        shown_path(&pub_path)
+    );
     Ok(())
 }
 

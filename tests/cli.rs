@@ -133,6 +133,14 @@ fn certify_then_verify_the_demo_library() {
         "{stdout}{}",
         String::from_utf8_lossy(&o.stderr)
     );
+    assert!(
+        stdout.contains(&format!(
+            "next: safeswitch verify --cert {} --pubkey {}",
+            cert.display(),
+            cert.with_extension("pub").display()
+        )),
+        "no next step suggested: {stdout}"
+    );
     for needle in [
         "G1-straight",
         "κ  =",

@@ -383,6 +383,7 @@ pub fn build(
         ),
         RegionFailure::Other(m) => m,
     })?;
+    eprintln!("certifying the sampled box (basins by SoS, switching bounds) …");
     let certified = crate::certify::certify_library(&best.library).map_err(|e| e.to_string())?;
     let mut growth = vec![growth_step(
         &best,
@@ -408,6 +409,10 @@ pub fn build(
                 .expect("a certified P is positive definite")
             })
             .collect();
+        eprintln!(
+            "region growth step {}: sampling and certifying on ellipses {factor}× the certified basins …",
+            step + 1
+        );
         let areas: Vec<f64> = regions.iter().map(region_area).collect();
         let stop = |outcome: String| GrowthStep {
             region_areas: areas.clone(),
