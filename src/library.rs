@@ -180,6 +180,12 @@ pub enum LibraryError {
     Primitive { primitive: String, what: String },
     #[error("settings: {0}")]
     Settings(String),
+    /// Any of the above but `Io`/`Toml`, with the file it is in.
+    #[error("{path}: {source}")]
+    InFile {
+        path: String,
+        source: Box<LibraryError>,
+    },
     #[error(transparent)]
     Expr(#[from] ExprError),
 }
@@ -190,15 +196,28 @@ fn exact(what: &str, s: &str) -> Result<BigRational, String> {
 
 /// Reads and validates a library file.
 pub fn load(path: &Path) -> Result<Library, LibraryError> {
-    let bytes = std::fs::read(path).map_err(|source| LibraryError::Io {
-        path: path.display().to_string(),
-        source,
+    let bytes = crate::io::read_bounded(path, crate::io::MAX_MODEL_BYTES).map_err(|source| {
+        LibraryError::Io {
+            path: path.display().to_string(),
+            source,
+        }
     })?;
     parse(&bytes, &path.display().to_string())
 }
 
-/// Parses library text; `origin` names it in messages.
+/// Parses library text; `origin` names it in messages (every error but a TOML one, which
+/// names it already, comes as [`LibraryError::InFile`]).
 pub fn parse(bytes: &[u8], origin: &str) -> Result<Library, LibraryError> {
+    parse_in(bytes, origin).map_err(|e| match e {
+        e @ (LibraryError::Toml { .. } | LibraryError::Io { .. }) => e,
+        other => LibraryError::InFile {
+            path: origin.to_string(),
+            source: Box::new(other),
+        },
+    })
+}
+
+fn parse_in(bytes: &[u8], origin: &str) -> Result<Library, LibraryError> {
     use sha2::Digest;
     let sha256 = sha2::Sha256::digest(bytes)
         .iter()
@@ -283,7 +302,10 @@ pub fn parse(bytes: &[u8], origin: &str) -> Result<Library, LibraryError> {
             .map_err(err)?;
         let parsed = map_text
             .iter()
-            .map(|t| parse_polynomial(t, n))
+            .enumerate()
+            .map(|(k, t)| {
+                parse_polynomial(t, n).map_err(|e| err(format!("map component {k}: {e}")))
+            })
             .collect::<Result<Vec<_>, _>>()?;
         let map = match p.coordinates.as_deref().unwrap_or("absolute") {
             "absolute" => parsed,

@@ -258,3 +258,25 @@ fn lyapunov_modes_on_the_demo() {
         .to_string();
     assert!(err.contains("diagonal"), "{err}");
 }
+
+/// Library errors name the file, and a map's error names its primitive and component.
+#[test]
+fn library_errors_name_the_file_and_the_primitive() {
+    use safeswitch::library::parse;
+    let e = parse(b"name = \"x\"\n", "empty.toml")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.starts_with("empty.toml: ") && e.contains("no [[primitive]]"),
+        "{e}"
+    );
+    let typo = b"name = \"x\"\n[[primitive]]\nname = \"A\"\nfixed_point = [\"0\"]\nmap = [\"1/2*x0 +* x0\"]\n";
+    let e = parse(typo, "typo.toml").unwrap_err().to_string();
+    assert!(
+        e.starts_with("typo.toml: primitive A: map component 0: "),
+        "{e}"
+    );
+    // a TOML syntax error names the file once
+    let e = parse(b"name = ", "bad.toml").unwrap_err().to_string();
+    assert_eq!(e.matches("bad.toml").count(), 1, "{e}");
+}
