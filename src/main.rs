@@ -118,9 +118,13 @@ enum BipedCommand {
         /// models/biped3d-gaits.toml replaces the shipped gaits).
         #[arg(long)]
         out: PathBuf,
-        /// Objective evaluations per gait (100 made models/biped3d-gaits.toml; ~1.5 s each).
-        #[arg(long, default_value_t = 100, value_parser = positive_count, allow_negative_numbers = true)]
+        /// Objective evaluations per gait (the count that made models/biped3d-gaits.toml is
+        /// in its `generated_by` line).
+        #[arg(long, default_value_t = 1500, value_parser = positive_count, allow_negative_numbers = true)]
         evals: usize,
+        /// Heading change per stride of the turning gaits (degrees).
+        #[arg(long, default_value_t = 30.0)]
+        turn: f64,
     },
 }
 
@@ -1306,10 +1310,17 @@ fn biped(cmd: BipedCommand) -> Result<()> {
     match cmd {
         BipedCommand::Gaits { model, json } => {
             let (biped, _, gaits) = load_biped(&model)?;
-            let opts = StepOptions::default();
+            let file = match &model.gaits {
+                Some(p) => safeswitch::biped::GaitFile::load(p)?,
+                None => safeswitch::biped::GaitFile::builtin(),
+            };
+            let opts = StepOptions {
+                detail: true,
+                ..StepOptions::default()
+            };
             let mut out = vec![];
             for g in &gaits {
-                out.push(summarise(&biped, g, &opts).map_err(anyhow::Error::msg)?);
+                out.push(summarise(&biped, g, &file.limits, &opts).map_err(anyhow::Error::msg)?);
             }
             if json {
                 println!("{}", serde_json::to_string_pretty(&out)?);
@@ -1323,23 +1334,48 @@ fn biped(cmd: BipedCommand) -> Result<()> {
                     s.fixed_point[0], s.fixed_point[1], s.residual
                 );
                 println!(
-                    "  Jacobian eigenvalues {}   spectral radius {:.4}",
+                    "  Jacobian eigenvalues {}   spectral radius {:.4}{}",
                     eig.join(", "),
-                    s.spectral_radius
+                    s.spectral_radius,
+                    if s.event_controlled {
+                        format!(
+                            " with the event controller, {:.4} without",
+                            s.open_loop_spectral_radius
+                        )
+                    } else {
+                        " (no event controller)".to_string()
+                    }
                 );
                 println!(
                     "  heading change {:+.2}°/stride   speed {:.3} m/s   step length {:.3} m   stride time {:.3} s",
                     s.heading_change_deg, s.speed, s.step_length, s.stride_time
                 );
-                let t: Vec<String> = s.peak_torques.iter().map(|x| format!("{x:.1}")).collect();
-                println!("  peak torques q3…q9 [N·m]: {}", t.join(", "));
+                let t: Vec<String> = s
+                    .peak_torques
+                    .iter()
+                    .zip(&s.torque_limits)
+                    .map(|(x, l)| format!("{x:.1}/{l:.0}"))
+                    .collect();
+                println!("  peak |τ| / limit, q3…q9 [N·m]: {}", t.join(", "));
                 println!(
-                    "  min normal force {:.1} N   worst friction ratio {:.3}   swing-foot clearance {:.3} m (lowest mid-step {:.3} m)",
+                    "  worst |τ_q3|/(b·F_N) {:.3} (b = {} m)   min normal force {:.1} N ({:.0} % of weight)   worst friction ratio {:.3}",
+                    s.worst_roll_ratio,
+                    file.limits.foot_half_width,
                     s.min_normal_force,
-                    s.max_friction_ratio,
-                    s.swing_clearance,
-                    s.min_mid_clearance
+                    100.0 * s.min_normal_force_share,
+                    s.max_friction_ratio
                 );
+                println!(
+                    "  swing foot: highest {:.3} m, lowest over the middle 60 % of the step {:.3} m   cost of transport {:.3}",
+                    s.swing_clearance, s.min_mid_clearance, s.cost_of_transport
+                );
+                let v = s.violations(&file.limits);
+                if v.is_empty() {
+                    println!("  every physical limit kept");
+                } else {
+                    let v: Vec<String> = v.iter().map(ToString::to_string).collect();
+                    println!("  BREAKS: {}", v.join("; "));
+                }
             }
             Ok(())
         }
@@ -1422,7 +1458,10 @@ fn biped(cmd: BipedCommand) -> Result<()> {
             println!("{}", serde_json::to_string_pretty(&v)?);
             Ok(())
         }
-        BipedCommand::Design { out, evals } => {
+        BipedCommand::Design { out, evals, turn } => {
+            if !(turn.is_finite() && (0.0..=60.0).contains(&turn)) {
+                bail!("--turn must be between 0 and 60 degrees, got {turn}");
+            }
             let biped = safeswitch::biped::Biped::builtin();
             // the design's own tolerance (tighter than the simulation default), fixed so that
             // the command reproduces models/biped3d-gaits.toml
@@ -1434,9 +1473,17 @@ fn biped(cmd: BipedCommand) -> Result<()> {
                 },
                 ..StepOptions::default()
             };
+            let start = safeswitch::biped::GaitFile::builtin();
+            let g1 = start
+                .gaits
+                .iter()
+                .find(|g| g.name == "G1")
+                .context("the built-in gait file has no G1 to start from")?;
             let file = safeswitch::biped::design::design_library(
                 &biped,
-                &safeswitch::biped::gait::PostureParams::default(),
+                &start.posture,
+                &g1.steps,
+                turn,
                 evals,
                 &opts,
                 |m| eprintln!("{m}"),

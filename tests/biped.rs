@@ -190,7 +190,12 @@ fn every_gait_has_an_exponentially_stable_fixed_point() {
         for (re, im) in eigenvalues(&j) {
             assert!(re.hypot(im) < 1.0, "{}: eigenvalue {re}+{im}i", gait.name);
         }
-        assert!(r < 0.9, "{}: spectral radius {r}", gait.name);
+        let limit = GaitFile::builtin().limits.max_spectral_radius;
+        assert!(
+            r <= limit,
+            "{}: closed-loop spectral radius {r} above {limit}",
+            gait.name
+        );
         // Newton from a perturbed point lands on the same fixed point
         let fp = fixed_point(
             &b,
@@ -267,13 +272,14 @@ fn turning_gaits_turn_the_stated_way_and_respect_the_ground() {
         headings.push((gait.name.clone(), s.heading_change));
     }
     let h = |n: &str| headings.iter().find(|x| x.0 == n).expect("gait").1;
+    // the library's turning gaits: −30° and +30° per stride (±2°)
     assert!(
-        h("G0") < -0.05,
+        (h("G0").to_degrees() + TURN_DEG).abs() <= 2.0,
         "G0 (clockwise) turns {:.2}°",
         h("G0").to_degrees()
     );
     assert!(
-        h("G2") > 0.05,
+        (h("G2").to_degrees() - TURN_DEG).abs() <= 2.0,
         "G2 (counter-clockwise) turns {:.2}°",
         h("G2").to_degrees()
     );
@@ -427,4 +433,180 @@ fn the_map_is_yaw_equivariant_and_deterministic() {
     );
     assert!((rotated.heading_change - a.heading_change).abs() < 1e-8);
     let _: &GaitSteps = &gait.steps;
+}
+
+/// The heading change per stride the turning gaits are designed for (issue: ±30°).
+const TURN_DEG: f64 = 30.0;
+
+/// Every physical limit (BIPED.md, "Physical limits"), recomputed here from the recorded
+/// points of the stride (every accepted integration step and the midpoints between them), not
+/// from the report's aggregates, which are checked against the same points.
+#[test]
+fn every_gait_keeps_every_physical_limit_on_the_whole_stride() {
+    let (b, g) = gaits();
+    let file = GaitFile::builtin();
+    let limits = file.limits;
+    assert_eq!(
+        limits.foot_half_width, 0.05,
+        "the foot half-width b of BIPED.md"
+    );
+    // the URDF's effort limits, read from the URDF text itself
+    let urdf = safeswitch::biped::model::BUILTIN_URDF;
+    let mut efforts = vec![];
+    for name in &safeswitch::biped::model::JOINTS[2..] {
+        let at = urdf
+            .find(&format!("<joint name=\"{name}\""))
+            .expect("joint in URDF");
+        let rest = &urdf[at..];
+        let lim = rest.find("effort=\"").expect("effort") + 8;
+        let end = rest[lim..].find('"').expect("quote");
+        efforts.push(rest[lim..lim + end].parse::<f64>().expect("number"));
+    }
+    assert_eq!(efforts.len(), 7);
+    let weight = b.mass * safeswitch::biped::dynamics::GRAVITY;
+    let opts = StepOptions {
+        detail: true,
+        record: true,
+        ..StepOptions::default()
+    };
+    for gait in &g {
+        let s = stride(
+            &b,
+            &gait.steps,
+            gait.fixed_point,
+            &ConstantForce::default(),
+            &opts,
+        )
+        .expect("stride");
+        for (i, st) in s.steps.iter().enumerate() {
+            let who = format!("{} step {i}", gait.name);
+            assert!(st.samples.len() > 100, "{who}: {} points", st.samples.len());
+            let mut peak = [0.0f64; 7];
+            let (mut roll, mut fric, mut fmin, mut clear) =
+                (0.0f64, 0.0f64, f64::INFINITY, f64::INFINITY);
+            for p in &st.samples {
+                for (pk, u) in peak.iter_mut().zip(&p.u) {
+                    *pk = pk.max(u.abs());
+                }
+                assert!(
+                    p.grf.z > 0.0,
+                    "{who}: normal force {} at s = {}",
+                    p.grf.z,
+                    p.s
+                );
+                roll = roll.max(p.u[0].abs() / (limits.foot_half_width * p.grf.z));
+                fric = fric.max(p.grf.x.hypot(p.grf.y) / p.grf.z);
+                fmin = fmin.min(p.grf.z);
+                if (0.2..=0.8).contains(&p.s) {
+                    clear = clear.min(p.foot_height);
+                }
+            }
+            for j in 0..7 {
+                assert!(
+                    peak[j] <= efforts[j],
+                    "{who}: |τ| of q{} reaches {:.1} N·m, above the URDF's {}",
+                    j + 3,
+                    peak[j],
+                    efforts[j]
+                );
+                assert!((peak[j] - st.peak_torque[j]).abs() <= 1e-9 * (1.0 + peak[j]));
+            }
+            assert!(
+                roll <= 1.0,
+                "{who}: |τ_q3| = {roll:.3} · b·F_N: the centre of pressure leaves the foot"
+            );
+            assert!((roll * limits.foot_half_width - st.max_roll_cop).abs() < 1e-9);
+            assert!(
+                fmin >= limits.min_normal_force_share * weight,
+                "{who}: normal force {fmin:.1} N below 20 % of the weight {weight:.1} N"
+            );
+            assert!(
+                fric <= limits.max_friction_ratio,
+                "{who}: friction ratio {fric:.3}"
+            );
+            assert!(
+                clear >= limits.min_mid_clearance,
+                "{who}: swing foot {clear:.4} m above the ground in the middle 60 % of the step"
+            );
+            assert!((clear - st.min_mid_clearance).abs() < 1e-12);
+        }
+    }
+}
+
+/// The event controller's benefit, measured on the true closed-loop map: its spectral radius
+/// is within the limit and below the open loop's, and a start 0.05 rad/s off z* converges to
+/// 1e-6 within the strides that radius predicts (plus a slack of 3 strides for the transient
+/// and the nonlinear terms).
+#[test]
+fn the_event_controller_contracts_as_placed() {
+    let (b, g) = gaits();
+    let limits = GaitFile::builtin().limits;
+    let opts = StepOptions::default();
+    for gait in &g {
+        assert!(
+            gait.steps.control.is_some(),
+            "{} has no event controller",
+            gait.name
+        );
+        let zs = gait.fixed_point;
+        let closed = safeswitch::biped::gait::jacobian(&b, &gait.steps, zs, 1e-6, &opts)
+            .expect("closed-loop jacobian");
+        let open = safeswitch::biped::gait::jacobian(&b, &gait.open_loop(), zs, 1e-6, &opts)
+            .expect("open-loop jacobian");
+        let (rc, ro) = (spectral_radius(&closed), spectral_radius(&open));
+        assert!(
+            rc <= limits.max_spectral_radius && rc < ro,
+            "{}: closed loop {rc:.4}, open loop {ro:.4}",
+            gait.name
+        );
+        let predicted = ((1e-6f64 / 0.05).ln() / rc.ln()).ceil() as usize;
+        let mut z = [zs[0] + 0.05 * 0.6, zs[1] - 0.05 * 0.8];
+        let mut reached = None;
+        for k in 1..=20 {
+            z = rho(&b, &gait.steps, z, &opts)
+                .unwrap_or_else(|e| panic!("{} fell at stride {k}: {e}", gait.name));
+            if reached.is_none() && (z[0] - zs[0]).hypot(z[1] - zs[1]) <= 1e-6 {
+                reached = Some(k);
+            }
+        }
+        let k = reached.unwrap_or_else(|| panic!("{}: not within 1e-6 in 20 strides", gait.name));
+        assert!(
+            k <= predicted + 3,
+            "{}: 1e-6 reached after {k} strides, the radius {rc:.3} predicts {predicted}",
+            gait.name
+        );
+        // the open loop, from the same start, is still far away after the same strides
+        let mut zo = [zs[0] + 0.05 * 0.6, zs[1] - 0.05 * 0.8];
+        for _ in 0..k {
+            zo = rho(&b, &gait.open_loop(), zo, &opts).expect("open-loop stride");
+        }
+        assert!((zo[0] - zs[0]).hypot(zo[1] - zs[1]) > 1e-5, "{}", gait.name);
+    }
+}
+
+/// The straight gait walks at the leader's speed, the turns at a similar one.
+#[test]
+fn the_gaits_walk_at_the_leaders_speed() {
+    let (b, g) = gaits();
+    let limits = GaitFile::builtin().limits;
+    let opts = StepOptions {
+        detail: true,
+        ..StepOptions::default()
+    };
+    for gait in &g {
+        let s = safeswitch::biped::report::summarise(&b, gait, &limits, &opts).expect("summary");
+        let tol = if gait.name == "G1" { 0.03 } else { 0.1 };
+        assert!(
+            (s.speed - 0.65).abs() <= tol,
+            "{}: {:.3} m/s",
+            gait.name,
+            s.speed
+        );
+        assert!(
+            s.violations(&limits).is_empty(),
+            "{}: {:?}",
+            gait.name,
+            s.violations(&limits)
+        );
+    }
 }

@@ -1,14 +1,31 @@
-//! Gait design: a few shape parameters of the virtual constraints are chosen by Nelder–Mead
-//! so that the gait's fixed point is exponentially stable (spectral radius of the Jacobian of
-//! ρ in the objective), walks near the target speed, turns by the target heading per stride,
-//! and respects the ground contact (normal force, friction) with the swing foot clear.
+//! Gait design as a constrained optimisation, then an event-based controller per gait.
+//!
+//! **Shape.** The common end-of-step posture and the gaits' shape parameters (mid-step and late
+//! bumps of the virtual constraints) are chosen by Nelder–Mead with restarts (deterministic:
+//! no random numbers) on a penalty objective: the physical limits of [`Limits`] and the URDF's
+//! effort limits are hard constraints, enforced with a margin by quadratic penalties that
+//! dominate everything else — every joint torque within its limit, `|τ_q3| ≤ b·F_N`, normal
+//! force ≥ 20 % of body weight, friction ratio ≤ 0.6, swing foot ≥ 2 cm above the ground over
+//! the middle 60 % of the step — all checked on the whole stride (every accepted integration
+//! step and the dense-output midpoint between steps). Among feasible shapes it minimises the
+//! heading and speed errors and the mechanical cost of transport. The straight gait G1 fixes
+//! the common posture; the turning gaits G0 and G2 then move antisymmetric (left/right) shape
+//! entries from G1's.
+//!
+//! **Event-based control** ([`design_control`]): `B = ∂ρ/∂a` by central differences for every
+//! candidate knob (each shape field, moved alike or antisymmetrically on the stride's two
+//! steps); for each pair of knobs the gain `K = B⁻¹(λ_c I − J)` places both eigenvalues of the
+//! closed-loop Jacobian `J + BK` at `λ_c` (0.2: well inside 0.3, not deadbeat); the pair with
+//! the smallest gain is kept, after the closed-loop spectral radius is measured on the
+//! closed-loop map itself.
 //!
 //! `safeswitch biped design --out models/biped3d-gaits.toml` runs it; the result is
 //! deterministic.
 
+use super::event::{ControlEntry, ControlKnob, EventLaw, FIELDS};
 use super::gait::{
-    FixedPoint, GaitEntry, GaitFile, Posture, PostureParams, StepShape, fixed_point,
-    step_constraints,
+    FixedPoint, GaitEntry, GaitFile, Limits, Mat2, Posture, PostureParams, StepShape, fixed_point,
+    jacobian, spectral_radius, step_constraints,
 };
 use super::model::Biped;
 use super::report::GaitSummary;
@@ -22,8 +39,6 @@ pub struct Target {
     /// Heading change per stride, rad (positive = counter-clockwise).
     pub heading: f64,
     pub speed: f64,
-    /// Spectral radius the objective pushes below.
-    pub max_spectral_radius: f64,
 }
 
 /// Shape parameters as a vector (one step).
@@ -49,16 +64,15 @@ pub fn vec_to_shape(v: &[f64; 7]) -> StepShape {
         swing_hip_roll: v[4],
         swing_hip_pitch: v[5],
         swing_knee: v[6],
+        late: [0.0; 7],
     }
 }
 
 pub fn gait_steps(posture: &Posture, shapes: &[StepShape; 2]) -> GaitSteps {
-    GaitSteps {
-        steps: [
-            step_constraints(posture, &shapes[0]),
-            step_constraints(posture, &shapes[1]),
-        ],
-    }
+    GaitSteps::open_loop([
+        step_constraints(posture, &shapes[0]),
+        step_constraints(posture, &shapes[1]),
+    ])
 }
 
 /// Fixed point of a shape, found from `z0` (first a few plain iterations of the map, which
@@ -107,19 +121,6 @@ pub fn evaluate(
         fp = fixed_point_of(biped, posture, &shapes, fp.z, opts)?;
     }
     Ok((shapes, fp))
-}
-
-/// The penalty objective (smaller is better).
-pub fn objective(target: &Target, fp: &FixedPoint) -> f64 {
-    let s = GaitSummary::from_fixed_point("", "", fp);
-    let hinge = |x: f64| if x > 0.0 { x * x } else { 0.0 };
-    10.0 * hinge(fp.spectral_radius - target.max_spectral_radius)
-        + 50.0 * (s.heading_change_deg.to_radians() - target.heading).powi(2)
-        + 20.0 * (s.speed - target.speed).powi(2)
-        + 10.0 * hinge(s.max_friction_ratio - 0.45)
-        + 1e-3 * hinge(40.0 - s.min_normal_force)
-        + 1e4 * hinge(0.02 - s.min_mid_clearance)
-        + 1e-4 * hinge(s.peak_torques.iter().fold(0.0f64, |a, b| a.max(*b)) - 150.0)
 }
 
 /// Nelder–Mead minimisation (standard coefficients), deterministic; `f` may return ∞ for
@@ -195,50 +196,151 @@ pub fn nelder_mead(
     (x, v, evals)
 }
 
-/// Which shape entries a design varies: (step, entry) pairs; a shared entry moves both
-/// steps' values together (`Both`), an antisymmetric one moves them in opposite senses.
-#[derive(Clone, Copy, Debug)]
-pub enum Knob {
-    Both(usize),
-    Anti(usize),
+/// One design variable: a posture parameter, or a shape entry moved alike on both steps of the
+/// stride (`Both`) or in opposite senses (`Anti`, for turning).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Var {
+    /// 0 θ⁻, 1 stance knee, 2 swing knee, 3 torso pitch, 4/5 landing velocity (forward, up).
+    Posture(usize),
+    /// Mid-step bump of shape field `i` ([`FIELDS`]).
+    Bump(usize, Sense),
+    /// Late bump of joint q_{3+j}.
+    Late(usize, Sense),
 }
 
-pub fn apply(base: &[StepShape; 2], knobs: &[Knob], x: &[f64]) -> [StepShape; 2] {
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Sense {
+    Both,
+    Anti,
+}
+
+/// Apply the variables' values `x` (offsets) to a base posture and shape.
+pub fn apply(
+    posture: &PostureParams,
+    base: &[StepShape; 2],
+    vars: &[Var],
+    x: &[f64],
+) -> (PostureParams, [StepShape; 2]) {
+    let mut p = *posture;
     let mut v = [shape_to_vec(&base[0]), shape_to_vec(&base[1])];
-    for (k, &xi) in knobs.iter().zip(x) {
-        match *k {
-            Knob::Both(i) => {
-                v[0][i] += xi;
-                v[1][i] += xi;
+    let mut late = [base[0].late, base[1].late];
+    let signs = |s: Sense| match s {
+        Sense::Both => [1.0, 1.0],
+        Sense::Anti => [1.0, -1.0],
+    };
+    for (var, &xi) in vars.iter().zip(x) {
+        match *var {
+            Var::Posture(i) => match i {
+                0 => p.theta_minus += xi,
+                1 => p.knee_stance += xi,
+                2 => p.knee_swing += xi,
+                3 => p.torso_pitch += xi,
+                4 => p.landing_velocity[0] += xi,
+                _ => p.landing_velocity[1] += xi,
+            },
+            Var::Bump(i, s) => {
+                let g = signs(s);
+                v[0][i] += g[0] * xi;
+                v[1][i] += g[1] * xi;
             }
-            Knob::Anti(i) => {
-                v[0][i] += xi;
-                v[1][i] -= xi;
+            Var::Late(j, s) => {
+                let g = signs(s);
+                late[0][j] += g[0] * xi;
+                late[1][j] += g[1] * xi;
             }
         }
     }
+    let mut shapes = [vec_to_shape(&v[0]), vec_to_shape(&v[1])];
+    shapes[0].late = late[0];
+    shapes[1].late = late[1];
     // the start rates are re-matched by `evaluate`
-    [vec_to_shape(&v[0]), vec_to_shape(&v[1])]
+    (p, shapes)
 }
 
-/// Optimise one gait from a base shape.
-/// The search space of one gait design: a base shape, the knobs that move it, and a starting
-/// guess of the fixed point.
+/// The physical limits the design aims at, with a margin so that the controlled gait keeps
+/// them a little off its orbit and after the final, tighter re-evaluation.
+const MARGIN: f64 = 0.9;
+
+/// The penalty objective (smaller is better): the limits as hinge-squared penalties (weight
+/// 10⁴ per unit of relative violation), then heading, speed and cost of transport.
+pub fn objective(target: &Target, s: &GaitSummary, limits: &Limits) -> f64 {
+    let hinge = |x: f64| if x > 0.0 { x * x } else { 0.0 };
+    let mut pen = 0.0;
+    for (t, l) in s.peak_torques.iter().zip(&s.torque_limits) {
+        pen += hinge(t / (MARGIN * l) - 1.0);
+    }
+    pen += hinge(s.worst_roll_ratio / MARGIN - 1.0);
+    pen += hinge(1.0 - s.min_normal_force_share / (limits.min_normal_force_share / MARGIN));
+    pen += hinge(s.max_friction_ratio / (MARGIN * limits.max_friction_ratio) - 1.0);
+    pen += hinge(1.0 - s.min_mid_clearance / (limits.min_mid_clearance / MARGIN));
+    // an open loop that is far from stable makes the event controller work hard
+    pen += hinge(s.open_loop_spectral_radius - 0.95);
+    let heading = (s.heading_change_deg - target.heading.to_degrees()) / 1.0;
+    let speed = (s.speed - target.speed) / 0.02;
+    1e4 * pen + 10.0 * (heading * heading + speed * speed) + s.cost_of_transport
+}
+
+/// The design's view of one shape: fixed point with matched start rates, and its summary.
+pub fn assess(
+    biped: &Biped,
+    posture: &Posture,
+    shapes: &[StepShape; 2],
+    z0: [f64; 2],
+    limits: &Limits,
+    opts: &StepOptions,
+) -> Result<([StepShape; 2], FixedPoint, GaitSummary), String> {
+    let (shapes, fp) = evaluate(biped, posture, shapes, z0, opts)?;
+    let summary = GaitSummary::from_fixed_point("", "", &fp, biped, limits);
+    Ok((shapes, fp, summary))
+}
+
+/// Nelder–Mead from `x0`, restarted from the best point with half the step while the budget
+/// lasts and the restart still improves.
+pub fn nelder_mead_restarts(
+    mut f: impl FnMut(&[f64]) -> f64,
+    x0: &[f64],
+    step: &[f64],
+    max_evals: usize,
+) -> (Vec<f64>, f64, usize) {
+    let (mut x, mut v, mut used) = nelder_mead(&mut f, x0, step, max_evals);
+    let mut scale = 0.5;
+    while used + 2 * (x0.len() + 1) < max_evals {
+        let st: Vec<f64> = step.iter().map(|s| s * scale).collect();
+        let (x2, v2, n) = nelder_mead(&mut f, &x, &st, max_evals - used);
+        used += n;
+        let gain = v - v2;
+        if v2 < v {
+            x = x2;
+            v = v2;
+        }
+        if gain <= 1e-6 * (1.0 + v.abs()) {
+            scale *= 0.5;
+            if scale < 1e-3 {
+                break;
+            }
+        }
+    }
+    (x, v, used)
+}
+
+/// The search space of one gait design.
 pub struct Search<'a> {
+    pub posture: &'a PostureParams,
     pub base: &'a [StepShape; 2],
-    pub knobs: &'a [Knob],
+    pub vars: &'a [Var],
+    pub step: f64,
     pub z0: [f64; 2],
     pub max_evals: usize,
 }
 
-pub fn design_gait(
-    biped: &Biped,
-    posture: &Posture,
-    target: &Target,
-    search: &Search<'_>,
-    opts: &StepOptions,
-) -> Result<(GaitEntry, FixedPoint), String> {
-    design_gait_with_progress(biped, posture, target, search, opts, &mut |_: &Progress| {})
+/// A designed gait: its entry (shape, fixed point, no controller yet), its posture, fixed
+/// point and summary.
+pub struct Designed {
+    pub entry: GaitEntry,
+    pub posture: PostureParams,
+    pub fixed_point: FixedPoint,
+    pub summary: GaitSummary,
+    pub objective: f64,
 }
 
 /// Where a gait design stands: objective evaluations so far (of `max_evals`), the best
@@ -251,38 +353,43 @@ pub struct Progress {
     pub elapsed: std::time::Duration,
 }
 
-/// [`design_gait`], calling `progress` after the first evaluation and then whenever
-/// `PROGRESS_INTERVAL` has passed since the last call.
-pub fn design_gait_with_progress(
+/// How often [`design_gait`] reports.
+pub const PROGRESS_INTERVAL: std::time::Duration = std::time::Duration::from_secs(5);
+
+/// Optimise one gait (shape and, if the search has posture variables, posture). `search_opts`
+/// integrate during the search, `opts` the final evaluation.
+#[allow(clippy::too_many_arguments)]
+pub fn design_gait(
     biped: &Biped,
-    posture: &Posture,
     target: &Target,
     search: &Search<'_>,
+    limits: &Limits,
+    search_opts: &StepOptions,
     opts: &StepOptions,
     progress: &mut dyn FnMut(&Progress),
-) -> Result<(GaitEntry, FixedPoint), String> {
-    let Search {
-        base,
-        knobs,
-        z0,
-        max_evals,
-    } = *search;
-    let mut z_guess = z0;
+) -> Result<Designed, String> {
+    let mut z_guess = search.z0;
     let start = std::time::Instant::now();
     let mut last: Option<std::time::Instant> = None;
     let (mut evals, mut best) = (0usize, f64::INFINITY);
-    let (x, _, _) = nelder_mead(
+    let n = search.vars.len();
+    let (x, _, _) = nelder_mead_restarts(
         |x| {
-            let shapes = apply(base, knobs, x);
-            let v = match evaluate(biped, posture, &shapes, z_guess, opts) {
-                Ok((_, fp)) => {
-                    let v = objective(target, &fp);
-                    if v.is_finite() {
-                        z_guess = fp.z;
-                    }
-                    v
-                }
+            let (pp, shapes) = apply(search.posture, search.base, search.vars, x);
+            let v = match super::gait::design_posture(biped, &pp) {
                 Err(_) => f64::INFINITY,
+                Ok(posture) => {
+                    match assess(biped, &posture, &shapes, z_guess, limits, search_opts) {
+                        Ok((_, fp, s)) => {
+                            let v = objective(target, &s, limits);
+                            if v.is_finite() && v < best {
+                                z_guess = fp.z;
+                            }
+                            v
+                        }
+                        Err(_) => f64::INFINITY,
+                    }
+                }
             };
             evals += 1;
             if v < best {
@@ -292,59 +399,189 @@ pub fn design_gait_with_progress(
                 last = Some(std::time::Instant::now());
                 progress(&Progress {
                     evals,
-                    max_evals,
+                    max_evals: search.max_evals,
                     best,
                     elapsed: start.elapsed(),
                 });
             }
             v
         },
-        &vec![0.0; knobs.len()],
-        &vec![0.05; knobs.len()],
-        max_evals,
+        &vec![0.0; n],
+        &vec![search.step; n],
+        search.max_evals,
     );
-    let (shapes, fp) = evaluate(biped, posture, &apply(base, knobs, &x), z_guess, opts)?;
-    Ok((
-        GaitEntry {
+    let (pp, shapes) = apply(search.posture, search.base, search.vars, &x);
+    let posture = super::gait::design_posture(biped, &pp)?;
+    let (shapes, fp, summary) = assess(biped, &posture, &shapes, z_guess, limits, opts)?;
+    let objective = objective(target, &summary, limits);
+    Ok(Designed {
+        entry: GaitEntry {
             name: target.name.clone(),
             description: target.description.clone(),
             steps: shapes,
             fixed_point: fp.z,
+            control: None,
         },
-        fp,
-    ))
+        posture: pp,
+        fixed_point: fp,
+        summary,
+        objective,
+    })
 }
 
-/// How often [`design_gait_with_progress`] reports.
-pub const PROGRESS_INTERVAL: std::time::Duration = std::time::Duration::from_secs(3);
+/// How far from z* (rad/s) the candidate event controllers are compared on the true
+/// closed-loop map.
+pub const CONTROL_TEST_RADIUS: f64 = 0.05;
 
-/// The default design: the straight gait first, then the two turning gaits from it with an
-/// antisymmetric change between the left and right steps.
+/// The closed-loop eigenvalue the event controller places (both eigenvalues).
+pub const PLACED_EIGENVALUE: f64 = 0.2;
+
+/// Design the event controller of a gait at its fixed point `z*` (see the module docs).
+/// Returns the controller and the measured closed-loop Jacobian.
+pub fn design_control(
+    biped: &Biped,
+    open: &GaitSteps,
+    z_star: [f64; 2],
+    opts: &StepOptions,
+) -> Result<(ControlEntry, Mat2), String> {
+    let j = jacobian(biped, open, z_star, 1e-6, opts).map_err(|e| e.to_string())?;
+    let eps = 1e-4;
+    let mut candidates: Vec<(ControlKnob, [f64; 2])> = vec![];
+    for field in FIELDS {
+        for steps in [[1.0, 1.0], [1.0, -1.0]] {
+            let knob = ControlKnob {
+                field: field.to_string(),
+                steps,
+            };
+            let law = EventLaw::from_entry(
+                &ControlEntry {
+                    knobs: vec![knob.clone()],
+                    gain: vec![[0.0, 0.0]],
+                    placed: vec![],
+                },
+                z_star,
+            )?;
+            let at = |a: f64| {
+                let g = GaitSteps::open_loop(law.apply(&open.steps, &[a]));
+                super::gait::rho(biped, &g, z_star, opts)
+            };
+            if let (Ok(p), Ok(m)) = (at(eps), at(-eps)) {
+                let col = [(p[0] - m[0]) / (2.0 * eps), (p[1] - m[1]) / (2.0 * eps)];
+                candidates.push((knob, col));
+            }
+        }
+    }
+    let target = [
+        [PLACED_EIGENVALUE - j[0][0], -j[0][1]],
+        [-j[1][0], PLACED_EIGENVALUE - j[1][1]],
+    ];
+    let mut pairs: Vec<(f64, usize, usize, [[f64; 2]; 2])> = vec![];
+    for a in 0..candidates.len() {
+        for b in a + 1..candidates.len() {
+            let (ca, cb) = (candidates[a].1, candidates[b].1);
+            // B = [ca cb] (2×2), K = B⁻¹ target
+            let det = ca[0] * cb[1] - cb[0] * ca[1];
+            if det.abs() < 1e-9 {
+                continue;
+            }
+            let inv = [[cb[1] / det, -cb[0] / det], [-ca[1] / det, ca[0] / det]];
+            let k = [
+                [
+                    inv[0][0] * target[0][0] + inv[0][1] * target[1][0],
+                    inv[0][0] * target[0][1] + inv[0][1] * target[1][1],
+                ],
+                [
+                    inv[1][0] * target[0][0] + inv[1][1] * target[1][0],
+                    inv[1][0] * target[0][1] + inv[1][1] * target[1][1],
+                ],
+            ];
+            let norm = k.iter().flatten().map(|x| x * x).sum::<f64>().sqrt();
+            pairs.push((norm, a, b, k));
+        }
+    }
+    // The linearisation alone picks knobs whose effect is strongly nonlinear; rank the pairs
+    // by the worst contraction of the closed-loop map itself over a ring of starts
+    // `CONTROL_TEST_RADIUS` from z*, and keep the best whose measured spectral radius is placed.
+    let ring: Vec<[f64; 2]> = (0..8)
+        .map(|i| {
+            let a = std::f64::consts::TAU * i as f64 / 8.0;
+            [
+                z_star[0] + CONTROL_TEST_RADIUS * a.cos(),
+                z_star[1] + CONTROL_TEST_RADIUS * a.sin(),
+            ]
+        })
+        .collect();
+    let mut ranked: Vec<(f64, ControlEntry)> = vec![];
+    for (_, a, b, k) in pairs {
+        let entry = ControlEntry {
+            knobs: vec![candidates[a].0.clone(), candidates[b].0.clone()],
+            gain: vec![k[0], k[1]],
+            placed: vec![PLACED_EIGENVALUE, PLACED_EIGENVALUE],
+        };
+        let closed = GaitSteps {
+            steps: open.steps.clone(),
+            control: Some(EventLaw::from_entry(&entry, z_star)?),
+        };
+        let mut worst = 0.0f64;
+        for z in &ring {
+            match super::gait::rho(biped, &closed, *z, opts) {
+                Ok(n) => {
+                    worst =
+                        worst.max((n[0] - z_star[0]).hypot(n[1] - z_star[1]) / CONTROL_TEST_RADIUS)
+                }
+                Err(_) => worst = f64::INFINITY,
+            }
+        }
+        if worst.is_finite() {
+            if std::env::var_os("SAFESWITCH_DEBUG_CONTROL").is_some() {
+                let norm = k.iter().flatten().map(|x| x * x).sum::<f64>().sqrt();
+                eprintln!(
+                    "{:>16} {:?} + {:>16} {:?}: ring contraction {worst:.4}, |K| {norm:.3}",
+                    entry.knobs[0].field,
+                    entry.knobs[0].steps,
+                    entry.knobs[1].field,
+                    entry.knobs[1].steps
+                );
+            }
+            ranked.push((worst, entry));
+        }
+    }
+    ranked.sort_by(|x, y| x.0.total_cmp(&y.0));
+    for (_, entry) in ranked.into_iter().take(6) {
+        let closed = GaitSteps {
+            steps: open.steps.clone(),
+            control: Some(EventLaw::from_entry(&entry, z_star)?),
+        };
+        if let Ok(jc) = jacobian(biped, &closed, z_star, 1e-6, opts)
+            && spectral_radius(&jc) < spectral_radius(&j)
+            && spectral_radius(&jc) <= PLACED_EIGENVALUE + 0.05
+        {
+            return Ok((entry, jc));
+        }
+    }
+    Err("no pair of knobs places the closed-loop eigenvalues (B singular?)".into())
+}
+
+/// The default design: the straight gait G1 with the common posture first, then the two
+/// turning gaits from it, then an event controller for each.
 pub fn design_library(
     biped: &Biped,
     posture_params: &PostureParams,
+    base: &[StepShape; 2],
+    turn_deg: f64,
     max_evals: usize,
     opts: &StepOptions,
     mut log: impl FnMut(&str),
 ) -> Result<GaitFile, String> {
-    let posture = super::gait::design_posture(biped, posture_params)?;
-    let base = [StepShape {
-        swing_knee: 0.6,
-        ..StepShape::default()
-    }; 2];
-    let straight = Target {
-        name: "G1".into(),
-        description: "walks straight".into(),
-        heading: 0.0,
-        speed: 0.65,
-        max_spectral_radius: 0.6,
-    };
-    let sym = [Knob::Both(1), Knob::Both(2), Knob::Both(5), Knob::Both(6)];
-    let search = Search {
-        base: &base,
-        knobs: &sym,
-        z0: [0.0, 1.2],
-        max_evals,
+    let limits = Limits::default();
+    let search_opts = StepOptions {
+        ode: crate::ode::Options {
+            rtol: 1e-8,
+            atol: 1e-9,
+            h_max: 0.01,
+            ..crate::ode::Options::default()
+        },
+        ..opts.clone()
     };
     let report = |name: &str, p: &Progress, log: &mut dyn FnMut(&str)| {
         log(&format!(
@@ -355,53 +592,131 @@ pub fn design_library(
             p.elapsed.as_secs_f64()
         ));
     };
-    let (g1, fp1) =
-        design_gait_with_progress(biped, &posture, &straight, &search, opts, &mut |p| {
-            report("G1", p, &mut log)
-        })?;
-    log(&format!(
-        "G1: z* = {:?}, spectral radius {:.3}",
-        fp1.z, fp1.spectral_radius
-    ));
-    let mut gaits = vec![];
-    let turn = |name: &str, description: &str, heading: f64| Target {
-        name: name.into(),
-        description: description.into(),
-        heading,
-        speed: 0.65,
-        max_spectral_radius: 0.6,
+    let describe = |d: &Designed| {
+        let s = &d.summary;
+        let v: Vec<String> = s
+            .violations(&limits)
+            .iter()
+            .map(|v| v.to_string())
+            .collect();
+        format!(
+            "{}: z* = ({:.4}, {:.4}), open-loop radius {:.3}, heading {:+.2}°/stride, speed {:.3} m/s, peak τ {:?}, roll ratio {:.2}, clearance {:.3} m, CoT {:.3}; {}",
+            d.entry.name,
+            d.fixed_point.z[0],
+            d.fixed_point.z[1],
+            s.open_loop_spectral_radius,
+            s.heading_change_deg,
+            s.speed,
+            s.peak_torques.map(|t| t.round()),
+            s.worst_roll_ratio,
+            s.min_mid_clearance,
+            s.cost_of_transport,
+            if v.is_empty() {
+                "every limit kept".to_string()
+            } else {
+                format!("breaks {}", v.join("; "))
+            }
+        )
     };
-    let anti = [Knob::Anti(4), Knob::Anti(0), Knob::Anti(5)];
-    for target in [
-        turn("G0", "turns clockwise", -0.175),
-        turn("G2", "turns counter-clockwise", 0.175),
-    ] {
-        let search = Search {
-            base: &g1.steps,
-            knobs: &anti,
-            z0: fp1.z,
-            max_evals,
-        };
-        let (g, fp) =
-            design_gait_with_progress(biped, &posture, &target, &search, opts, &mut |p| {
-                report(&target.name, p, &mut log)
-            })?;
-        log(&format!(
-            "{}: z* = {:?}, spectral radius {:.3}, heading {:.2}°/stride",
-            g.name,
-            fp.z,
-            fp.spectral_radius,
-            fp.stride.heading_change.to_degrees()
-        ));
-        gaits.push(g);
+    let straight = Target {
+        name: "G1".into(),
+        description: "walks straight".into(),
+        heading: 0.0,
+        speed: 0.65,
+    };
+    let mut sym: Vec<Var> = (0..6).map(Var::Posture).collect();
+    sym.extend((0..7).map(|i| Var::Bump(i, Sense::Both)));
+    sym.extend((0..7).map(|j| Var::Late(j, Sense::Both)));
+    let search = Search {
+        posture: posture_params,
+        base,
+        vars: &sym,
+        step: 0.05,
+        z0: [-0.3, 1.26],
+        max_evals,
+    };
+    let g1 = design_gait(
+        biped,
+        &straight,
+        &search,
+        &limits,
+        &search_opts,
+        opts,
+        &mut |p| report("G1", p, &mut log),
+    )?;
+    log(&describe(&g1));
+    let posture = g1.posture;
+    let mut anti: Vec<Var> = (0..7).map(|i| Var::Bump(i, Sense::Anti)).collect();
+    anti.extend((0..7).map(|j| Var::Late(j, Sense::Anti)));
+    let turns = [
+        ("G0", "turns clockwise", -turn_deg.to_radians()),
+        ("G2", "turns counter-clockwise", turn_deg.to_radians()),
+    ];
+    let designed: Vec<Result<Designed, String>> = {
+        use rayon::prelude::*;
+        turns
+            .par_iter()
+            .map(|(name, description, heading)| {
+                let target = Target {
+                    name: name.to_string(),
+                    description: description.to_string(),
+                    heading: *heading,
+                    speed: 0.65,
+                };
+                let search = Search {
+                    posture: &posture,
+                    base: &g1.entry.steps,
+                    vars: &anti,
+                    step: 0.05,
+                    z0: g1.fixed_point.z,
+                    max_evals,
+                };
+                design_gait(
+                    biped,
+                    &target,
+                    &search,
+                    &limits,
+                    &search_opts,
+                    opts,
+                    &mut |_| {},
+                )
+            })
+            .collect()
+    };
+    let mut gaits = vec![];
+    for d in designed {
+        let d = d?;
+        log(&describe(&d));
+        gaits.push(d);
     }
     gaits.insert(1, g1);
+    let design_posture = super::gait::design_posture(biped, &posture)?;
+    let mut entries = vec![];
+    for d in gaits {
+        let open = gait_steps(&design_posture, &d.entry.steps);
+        let (control, jc) = design_control(biped, &open, d.fixed_point.z, opts)?;
+        log(&format!(
+            "{}: event control on {} ({:?}) and {} ({:?}), closed-loop spectral radius {:.3} (open loop {:.3})",
+            d.entry.name,
+            control.knobs[0].field,
+            control.knobs[0].steps,
+            control.knobs[1].field,
+            control.knobs[1].steps,
+            spectral_radius(&jc),
+            d.summary.open_loop_spectral_radius
+        ));
+        entries.push(GaitEntry {
+            control: Some(control),
+            ..d.entry
+        });
+    }
     Ok(GaitFile {
         generated_by: format!(
-            "safeswitch biped design (Nelder–Mead, {max_evals} evaluations per gait, safeswitch {})",
+            "safeswitch biped design (Nelder–Mead with restarts, {max_evals} evaluations per gait, turns ±{turn_deg}°/stride, safeswitch {})",
             env!("CARGO_PKG_VERSION")
         ),
-        posture: *posture_params,
-        gaits,
+        limits,
+        posture,
+        gaits: entries,
     })
 }

@@ -4,6 +4,7 @@
 
 use super::constraints::{DEGREE, NA, StepConstraints};
 use super::dynamics::ConstantForce;
+use super::event::{ControlEntry, EventLaw};
 use super::model::Biped;
 use super::stride::{Fell, GaitSteps, StepOptions, StrideOutcome, stride};
 use crate::rbd::Workspace;
@@ -156,14 +157,26 @@ pub struct StepShape {
     /// straight-line rate.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub start_rate: Option<[f64; NA]>,
+    /// Per-joint amplitudes (q3 … q9, joint coordinates) of a late bump that moves the last
+    /// free coefficients (`α₃`, `α₄`): shapes the approach to touchdown (clearance, landing
+    /// torques) without touching the common end posture or slope.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub late: [f64; NA],
+}
+
+fn is_zero(v: &[f64; NA]) -> bool {
+    v.iter().all(|x| *x == 0.0)
 }
 
 /// The bump profile over the Bézier coefficients: zero at the ends and at the
 /// second-to-last coefficient, so that the end posture and end slope stay common.
 const BUMP: [f64; DEGREE + 1] = [0.0, 0.5, 1.0, 1.0, 0.5, 0.0, 0.0];
+/// The late bump's profile.
+const LATE: [f64; DEGREE + 1] = [0.0, 0.0, 0.0, 0.5, 1.0, 0.0, 0.0];
 
 impl StepShape {
-    fn joint_bumps(&self) -> [f64; NA] {
+    /// The per-joint amplitudes of the mid-step bump.
+    pub fn joint_bumps(&self) -> [f64; NA] {
         [
             self.ankle_roll,
             self.stance_knee,
@@ -183,7 +196,10 @@ pub fn step_constraints(posture: &Posture, shape: &StepShape) -> StepConstraints
     for j in 0..NA {
         let (a0, am) = (posture.q_start[2 + j], posture.q_end[2 + j]);
         for (k, a) in alpha[j].iter_mut().enumerate() {
-            *a = a0 + (am - a0) * k as f64 / DEGREE as f64 + bumps[j] * BUMP[k];
+            *a = a0
+                + (am - a0) * k as f64 / DEGREE as f64
+                + bumps[j] * BUMP[k]
+                + shape.late[j] * LATE[k];
         }
         if let Some(rate) = shape.start_rate {
             // b'(0) = M (α_1 − α_0) / span
@@ -212,6 +228,39 @@ pub struct GaitEntry {
     pub steps: [StepShape; 2],
     /// Fixed point z* = (q̇1, q̇2) at the pre-impact instant (rad/s).
     pub fixed_point: [f64; 2],
+    /// The event-based controller (none: the open-loop HZD gait).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub control: Option<ControlEntry>,
+}
+
+/// The physical limits every gait must respect on the whole stride (besides the URDF's
+/// `effort` limits): model constants, stored in the gait file and asserted by the tests.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Limits {
+    /// Half-width b of the stance foot (m): the ground supplies a roll moment only while the
+    /// centre of pressure stays under the foot, `|τ_q3| ≤ b · F_N`.
+    pub foot_half_width: f64,
+    /// Lowest swing-foot height over the middle 60 % of each step (m).
+    pub min_mid_clearance: f64,
+    /// Largest tangential-to-normal force ratio at the stance foot.
+    pub max_friction_ratio: f64,
+    /// Smallest normal force as a share of body weight.
+    pub min_normal_force_share: f64,
+    /// Largest closed-loop spectral radius of the restricted Poincaré map.
+    pub max_spectral_radius: f64,
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Limits {
+            foot_half_width: 0.05,
+            min_mid_clearance: 0.02,
+            max_friction_ratio: 0.6,
+            min_normal_force_share: 0.2,
+            max_spectral_radius: 0.3,
+        }
+    }
 }
 
 /// The gait file.
@@ -220,6 +269,8 @@ pub struct GaitEntry {
 pub struct GaitFile {
     /// How the file was produced.
     pub generated_by: String,
+    #[serde(default)]
+    pub limits: Limits,
     pub posture: PostureParams,
     #[serde(rename = "gait")]
     pub gaits: Vec<GaitEntry>,
@@ -233,6 +284,13 @@ pub struct Gait {
     pub shape: [StepShape; 2],
     pub steps: GaitSteps,
     pub fixed_point: [f64; 2],
+}
+
+impl Gait {
+    /// The same gait without its event controller.
+    pub fn open_loop(&self) -> GaitSteps {
+        GaitSteps::open_loop(self.steps.steps.clone())
+    }
 }
 
 /// The built-in gait file.
@@ -273,6 +331,7 @@ impl GaitFile {
                 .flat_map(|x| {
                     x.joint_bumps()
                         .into_iter()
+                        .chain(x.late)
                         .chain(x.start_rate.unwrap_or_default())
                 })
                 .chain(g.fixed_point);
@@ -307,19 +366,28 @@ impl GaitFile {
         let gaits = self
             .gaits
             .iter()
-            .map(|g| Gait {
-                name: g.name.clone(),
-                description: g.description.clone(),
-                shape: g.steps,
-                steps: GaitSteps {
-                    steps: [
-                        step_constraints(&posture, &g.steps[0]),
-                        step_constraints(&posture, &g.steps[1]),
-                    ],
-                },
-                fixed_point: g.fixed_point,
+            .map(|g| {
+                let control = g
+                    .control
+                    .as_ref()
+                    .map(|c| EventLaw::from_entry(c, g.fixed_point))
+                    .transpose()
+                    .map_err(|e| GaitError::Invalid(format!("gait `{}`: {e}", g.name)))?;
+                Ok(Gait {
+                    name: g.name.clone(),
+                    description: g.description.clone(),
+                    shape: g.steps,
+                    steps: GaitSteps {
+                        steps: [
+                            step_constraints(&posture, &g.steps[0]),
+                            step_constraints(&posture, &g.steps[1]),
+                        ],
+                        control,
+                    },
+                    fixed_point: g.fixed_point,
+                })
             })
-            .collect();
+            .collect::<Result<Vec<_>, GaitError>>()?;
         Ok((posture, gaits))
     }
 

@@ -11,6 +11,7 @@ pub mod bezier;
 pub mod constraints;
 pub mod design;
 pub mod dynamics;
+pub mod event;
 pub mod gait;
 pub mod leader;
 pub mod library;

@@ -110,6 +110,15 @@ impl Biped {
         Ok(biped)
     }
 
+    /// The URDF `effort` limits of the actuated joints q3 … q9 (N·m); a joint without a limit
+    /// (`effort` 0 or absent) is unlimited.
+    pub fn effort_limits(&self) -> [f64; 7] {
+        std::array::from_fn(|a| {
+            let e = self.model.bodies[2 + a].effort;
+            if e > 0.0 { e } else { f64::INFINITY }
+        })
+    }
+
     /// The relabelling assumes the leg-swap symmetry of the canonical URDF; check it on a
     /// generic posture: after relabel + mirror, every body must be where the mirror image of
     /// the original says (rigid motion of the whole robot), and the map is an involution.

@@ -1,6 +1,6 @@
 //! What `safeswitch biped gaits|map|dynamics` print.
 
-use super::gait::{FixedPoint, Gait, eigenvalues, fixed_point};
+use super::gait::{FixedPoint, Gait, Limits, eigenvalues, fixed_point, jacobian, spectral_radius};
 use super::model::Biped;
 use super::stride::StepOptions;
 use crate::rbd::{self, Workspace};
@@ -29,12 +29,98 @@ pub struct GaitSummary {
     pub max_friction_ratio: f64,
     /// Highest swing-foot height over the stride (m).
     pub swing_clearance: f64,
-    /// Lowest swing-foot height over the middle of each step (m).
+    /// Lowest swing-foot height over the middle 60 % of each step (m).
     pub min_mid_clearance: f64,
+    /// The URDF effort limits of q3 … q9 (N·m).
+    pub torque_limits: [f64; 7],
+    /// Worst `|τ_q3| / (b · F_N)` over the stride: ≤ 1 while the centre of pressure stays
+    /// under the foot of half-width b.
+    pub worst_roll_ratio: f64,
+    /// Smallest normal force as a share of body weight.
+    pub min_normal_force_share: f64,
+    /// Positive actuator work per weight and distance (mechanical cost of transport).
+    pub cost_of_transport: f64,
+    /// Spectral radius of the open-loop map (the gait without its event controller); equal to
+    /// `spectral_radius` for a gait without one.
+    pub open_loop_spectral_radius: f64,
+    pub event_controlled: bool,
+}
+
+/// A physical limit a gait breaks, with the measured value and the bound.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Violation {
+    pub what: String,
+    pub value: f64,
+    pub bound: f64,
+}
+
+impl std::fmt::Display for Violation {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{}: {:.4} (limit {:.4})",
+            self.what, self.value, self.bound
+        )
+    }
 }
 
 impl GaitSummary {
-    pub fn from_fixed_point(name: &str, description: &str, fp: &FixedPoint) -> Self {
+    /// Every limit of `limits` (and the URDF efforts in `torque_limits`) this gait breaks.
+    pub fn violations(&self, limits: &Limits) -> Vec<Violation> {
+        let mut v = vec![];
+        let mut check = |what: String, value: f64, bound: f64, upper: bool| {
+            let bad = if upper {
+                !(value <= bound)
+            } else {
+                !(value >= bound)
+            };
+            if bad {
+                v.push(Violation { what, value, bound });
+            }
+        };
+        for (j, (t, l)) in self
+            .peak_torques
+            .iter()
+            .zip(&self.torque_limits)
+            .enumerate()
+        {
+            check(format!("peak |τ| of q{} (N·m)", j + 3), *t, *l, true);
+        }
+        check("|τ_q3| / (b·F_N)".into(), self.worst_roll_ratio, 1.0, true);
+        check(
+            "normal force / body weight".into(),
+            self.min_normal_force_share,
+            limits.min_normal_force_share,
+            false,
+        );
+        check(
+            "friction ratio".into(),
+            self.max_friction_ratio,
+            limits.max_friction_ratio,
+            true,
+        );
+        check(
+            "mid-step swing-foot clearance (m)".into(),
+            self.min_mid_clearance,
+            limits.min_mid_clearance,
+            false,
+        );
+        check(
+            "closed-loop spectral radius".into(),
+            self.spectral_radius,
+            limits.max_spectral_radius,
+            true,
+        );
+        v
+    }
+
+    pub fn from_fixed_point(
+        name: &str,
+        description: &str,
+        fp: &FixedPoint,
+        biped: &Biped,
+        limits: &Limits,
+    ) -> Self {
         let s = &fp.stride;
         let mut peak = [0.0f64; 7];
         for st in &s.steps {
@@ -47,6 +133,9 @@ impl GaitSummary {
             if min { a.min(b) } else { a.max(b) }
         };
         let horizontal = s.displacement.x.hypot(s.displacement.y);
+        let weight = biped.mass * super::dynamics::GRAVITY;
+        let min_normal_force = fold(|r| r.min_normal_force, true);
+        let work = s.steps[0].positive_work + s.steps[1].positive_work;
         GaitSummary {
             name: name.to_string(),
             description: description.to_string(),
@@ -60,23 +149,38 @@ impl GaitSummary {
             step_length: 0.5 * (s.steps[0].step_length + s.steps[1].step_length),
             stride_time: s.duration,
             peak_torques: peak,
-            min_normal_force: fold(|r| r.min_normal_force, true),
+            min_normal_force,
             max_friction_ratio: fold(|r| r.max_friction_ratio, false),
             swing_clearance: fold(|r| r.max_swing_height, false),
             min_mid_clearance: fold(|r| r.min_mid_clearance, true),
+            torque_limits: biped.effort_limits(),
+            worst_roll_ratio: fold(|r| r.max_roll_cop, false) / limits.foot_half_width,
+            min_normal_force_share: min_normal_force / weight,
+            cost_of_transport: work / (weight * horizontal),
+            open_loop_spectral_radius: fp.spectral_radius,
+            event_controlled: false,
         }
     }
 }
 
-/// Refine the stored fixed point by Newton and summarise the gait.
-pub fn summarise(biped: &Biped, gait: &Gait, opts: &StepOptions) -> Result<GaitSummary, String> {
+/// Refine the stored fixed point by Newton and summarise the gait (closed loop; the open-loop
+/// spectral radius from the same gait without its event controller).
+pub fn summarise(
+    biped: &Biped,
+    gait: &Gait,
+    limits: &Limits,
+    opts: &StepOptions,
+) -> Result<GaitSummary, String> {
     let fp = fixed_point(biped, &gait.steps, gait.fixed_point, 1e-11, opts)
         .map_err(|e| format!("gait `{}`: {e}", gait.name))?;
-    Ok(GaitSummary::from_fixed_point(
-        &gait.name,
-        &gait.description,
-        &fp,
-    ))
+    let mut s = GaitSummary::from_fixed_point(&gait.name, &gait.description, &fp, biped, limits);
+    if gait.steps.control.is_some() {
+        let open = jacobian(biped, &gait.open_loop(), fp.z, 1e-6, opts)
+            .map_err(|e| format!("gait `{}` without its event controller: {e}", gait.name))?;
+        s.open_loop_spectral_radius = spectral_radius(&open);
+        s.event_controlled = true;
+    }
+    Ok(s)
 }
 
 /// `D(q)`, the bias `C(q, q̇) q̇ + G(q)`, `G(q)` and the joint order, for cross-checking the

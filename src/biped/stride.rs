@@ -14,6 +14,7 @@ use super::dynamics::{
     Buffers, ClosedLoop, EV_FOOT, EV_KNEE, EV_NORMAL, EV_PHASE, EV_STALL, ExternalForce, Frame,
     FullOrder, IMPACT_ARMED, Point, StepContext, THETA_DOT_MIN, ZeroDynamics, surface_state,
 };
+use super::event::EventLaw;
 use super::model::{Biped, mirror};
 use crate::ode::{self, Outcome};
 use nalgebra::Vector3;
@@ -88,6 +89,9 @@ pub struct PreImpact {
     pub qd: [f64; 9],
 }
 
+/// The middle of a step over which the swing foot must clear the ground (phase range).
+pub const MID_STEP: (f64, f64) = (0.2, 0.8);
+
 /// A point of a recorded trajectory, in world coordinates where it matters.
 #[derive(Clone, Debug)]
 pub struct Sample {
@@ -100,6 +104,14 @@ pub struct Sample {
     pub stance_foot: Vector3<f64>,
     pub force: Vector3<f64>,
     pub y_error: f64,
+    /// Actuator torques q3 … q9 (N·m).
+    pub u: [f64; NA],
+    /// Ground reaction force at the stance foot (world frame, N).
+    pub grf: Vector3<f64>,
+    /// Normalised phase of the step.
+    pub s: f64,
+    /// Swing-foot height (m).
+    pub foot_height: f64,
 }
 
 /// What happened along a step.
@@ -116,8 +128,15 @@ pub struct StepReport {
     pub min_normal_force: f64,
     pub max_friction_ratio: f64,
     pub max_swing_height: f64,
-    /// Lowest swing-foot height over the middle of the step (0.25 ≤ s ≤ 0.75).
+    /// Lowest swing-foot height over the middle 60 % of the step (0.2 ≤ s ≤ 0.8).
     pub min_mid_clearance: f64,
+    /// Largest `|τ_q3| / F_N` (m): how far beside the contact point the centre of pressure
+    /// must lie for the ground to supply the stance-foot roll torque (∞ when `F_N ≤ 0`).
+    pub max_roll_cop: f64,
+    /// Positive actuator work over the step, `∫ Σ_j max(u_j q̇_j, 0) dt` (J), by the trapezoid
+    /// rule over the points where the limits are checked (the mechanical cost of transport's
+    /// numerator: negative work is not recovered).
+    pub positive_work: f64,
     pub max_y_error: f64,
     pub samples: Vec<Sample>,
 }
@@ -136,9 +155,15 @@ impl StepReport {
         };
         self.max_friction_ratio = self.max_friction_ratio.max(ratio);
         self.max_swing_height = self.max_swing_height.max(p.foot_height);
-        if (0.25..=0.75).contains(&p.s) {
+        if (MID_STEP.0..=MID_STEP.1).contains(&p.s) {
             self.min_mid_clearance = self.min_mid_clearance.min(p.foot_height);
         }
+        let cop = if p.grf.z > 0.0 {
+            p.u[0].abs() / p.grf.z
+        } else {
+            f64::INFINITY
+        };
+        self.max_roll_cop = self.max_roll_cop.max(cop);
         self.max_y_error = self.max_y_error.max(p.y_error);
     }
 }
@@ -193,6 +218,7 @@ pub fn step(
         correction,
         min_normal_force: f64::INFINITY,
         min_mid_clearance: f64::INFINITY,
+        max_roll_cop: 0.0,
         ..Default::default()
     };
     let (t_end, x_end, index) = match opts.mode {
@@ -271,12 +297,30 @@ fn swing<const N: usize, S: ClosedLoop<N>>(
     }
     let (outcome, _) = ode::solve(sys, 0.0, y0, opts.t_max, &opts.ode, |s| {
         if keep {
+            // the limits are checked at every accepted step and at the dense-output midpoint
+            // between steps, so that nothing between two accepted points goes unseen
+            if opts.detail {
+                let mut mid = [0.0; N];
+                let tm = 0.5 * (s.t0 + s.t1);
+                s.eval(tm, &mut mid);
+                states.push((tm, mid));
+            }
             states.push((s.t1, *s.y1()));
         }
     })
     .map_err(|e| Fell::Dynamics(format!("{e:?}")))?;
+    let mut last: Option<(f64, f64)> = None;
     for (t, x) in &states {
         let p = sys.point(frame.t0 + t, x).map_err(Fell::Dynamics)?;
+        let power: f64 =
+            p.u.iter()
+                .zip(&p.qd[2..])
+                .map(|(u, v)| (u * v).max(0.0))
+                .sum();
+        if let Some((t0, p0)) = last {
+            report.positive_work += 0.5 * (power + p0) * (t - t0);
+        }
+        last = Some((*t, power));
         record(biped, report, &p, frame, *t, opts.record, sys.buffers());
     }
     match outcome {
@@ -305,6 +349,10 @@ fn record(
             stance_foot: frame.to_world(&frame.foot),
             force: frame.to_world(&p.force),
             y_error: p.y_error,
+            u: p.u,
+            grf: frame.to_world(&p.grf),
+            s: p.s,
+            foot_height: p.foot_height,
         });
     }
 }
@@ -313,9 +361,28 @@ fn record(
 #[derive(Clone, Debug, PartialEq)]
 pub struct GaitSteps {
     pub steps: [StepConstraints; 2],
+    /// The event controller, if the gait has one: `ρ_p` is then the closed-loop map.
+    pub control: Option<EventLaw>,
 }
 
 impl GaitSteps {
+    /// The open-loop gait (no event controller).
+    pub fn open_loop(steps: [StepConstraints; 2]) -> Self {
+        GaitSteps {
+            steps,
+            control: None,
+        }
+    }
+
+    /// The constraints of a stride that starts at the pre-impact `z`: the event controller's
+    /// update applied, if there is one.
+    pub fn constraints_at(&self, z: [f64; 2]) -> std::borrow::Cow<'_, [StepConstraints; 2]> {
+        match &self.control {
+            None => std::borrow::Cow::Borrowed(&self.steps),
+            Some(law) => std::borrow::Cow::Owned(law.apply(&self.steps, &law.parameters(z))),
+        }
+    }
+
     /// The pre-impact state on `S ∩ Z` with `z = (q̇1, q̇2)` and yaw `q1`.
     pub fn pre_impact(&self, z: [f64; 2], yaw: f64) -> PreImpact {
         let c = &self.steps[1];
@@ -357,8 +424,9 @@ pub fn stride_from(
     force: &dyn ExternalForce,
     opts: &StepOptions,
 ) -> Result<StrideOutcome, Fell> {
-    let a = step(biped, &gait.steps[0], pre, frame, force, opts)?;
-    let b = step(biped, &gait.steps[1], &a.pre, &a.frame, force, opts)?;
+    let steps = gait.constraints_at([pre.qd[0], pre.qd[1]]);
+    let a = step(biped, &steps[0], pre, frame, force, opts)?;
+    let b = step(biped, &steps[1], &a.pre, &a.frame, force, opts)?;
     let yaw0 = if frame.mirrored { -pre.q[0] } else { pre.q[0] };
     let yaw1 = if b.frame.mirrored {
         -b.pre.q[0]
