@@ -172,6 +172,20 @@ pub fn certify_library(lib: &Library) -> Result<Certified, CertifyError> {
 #[allow(clippy::needless_range_loop)] // pairs (p, q) index several parallel arrays
 pub fn certify_basins(lib: &Library, basins: Vec<Basin>) -> Result<Certified, CertifyError> {
     let np = basins.len();
+    if std::env::var_os("SAFESWITCH_DEBUG_BASINS").is_some() {
+        for b in &basins {
+            eprintln!(
+                "basin: P = {:?}, level {}, decay {}",
+                b.certificate
+                    .lyapunov
+                    .iter()
+                    .map(|r| r.iter().map(crate::rational::to_f64).collect::<Vec<_>>())
+                    .collect::<Vec<_>>(),
+                crate::rational::to_f64(&b.certificate.level),
+                b.decay()
+            );
+        }
+    }
     let lambda = basins
         .iter()
         .map(|b| b.decay().clone())

@@ -122,9 +122,19 @@ enum BipedCommand {
         /// in its `generated_by` line).
         #[arg(long, default_value_t = 1500, value_parser = positive_count, allow_negative_numbers = true)]
         evals: usize,
-        /// Heading change per stride of the turning gaits (degrees).
+        /// Heading change per stride of the turning gaits (degrees): the largest target of the
+        /// continuation (steps of 5°) that keeps every limit is kept.
         #[arg(long, default_value_t = 30.0)]
         turn: f64,
+        /// Start from this gait file's posture and G1 (default: the built-in gait file).
+        #[arg(long)]
+        from: Option<PathBuf>,
+        /// Keep the starting file's G1 and posture as they are; design only the turns.
+        #[arg(long)]
+        turns_only: bool,
+        /// Keep every gait of the starting file; design only the event controllers.
+        #[arg(long, conflicts_with = "turns_only")]
+        control_only: bool,
     },
 }
 
@@ -1458,7 +1468,14 @@ fn biped(cmd: BipedCommand) -> Result<()> {
             println!("{}", serde_json::to_string_pretty(&v)?);
             Ok(())
         }
-        BipedCommand::Design { out, evals, turn } => {
+        BipedCommand::Design {
+            out,
+            evals,
+            turn,
+            from,
+            turns_only,
+            control_only,
+        } => {
             if !(turn.is_finite() && (0.0..=60.0).contains(&turn)) {
                 bail!("--turn must be between 0 and 60 degrees, got {turn}");
             }
@@ -1473,18 +1490,33 @@ fn biped(cmd: BipedCommand) -> Result<()> {
                 },
                 ..StepOptions::default()
             };
-            let start = safeswitch::biped::GaitFile::builtin();
+            let start = match &from {
+                Some(p) => safeswitch::biped::GaitFile::load(p)?,
+                None => safeswitch::biped::GaitFile::builtin(),
+            };
+            if control_only {
+                let file =
+                    safeswitch::biped::design::redesign_controls(&biped, &start, &opts, |m| {
+                        eprintln!("{m}")
+                    })
+                    .map_err(anyhow::Error::msg)?;
+                safeswitch::io::write_atomic(&out, file.to_toml().as_bytes())
+                    .with_context(|| format!("cannot write {}", shown_path(&out)))?;
+                println!("wrote {}", shown_path(&out));
+                return Ok(());
+            }
             let g1 = start
                 .gaits
                 .iter()
                 .find(|g| g.name == "G1")
-                .context("the built-in gait file has no G1 to start from")?;
+                .context("the starting gait file has no G1")?;
             let file = safeswitch::biped::design::design_library(
                 &biped,
                 &start.posture,
                 &g1.steps,
                 turn,
                 evals,
+                turns_only,
                 &opts,
                 |m| eprintln!("{m}"),
             )

@@ -353,6 +353,28 @@ pub struct Progress {
     pub elapsed: std::time::Duration,
 }
 
+/// The continuation step of the turn angle (degrees per stride).
+pub const TURN_STEP_DEG: f64 = 5.0;
+
+/// One row of the turn-angle table: the best design found for a target heading change.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TurnRow {
+    pub target_deg: f64,
+    pub heading_deg: f64,
+    pub speed: f64,
+    /// Largest peak |τ| over the actuated joints (N·m).
+    pub peak_torque: f64,
+    /// Worst |τ_q3| / (b·F_N).
+    pub roll_ratio: f64,
+    pub min_mid_clearance: f64,
+    pub friction_ratio: f64,
+    /// Every limit kept and the heading within ±2° of the target.
+    pub feasible: bool,
+    /// What the design breaks (empty when feasible).
+    pub binding: Vec<String>,
+}
+
 /// How often [`design_gait`] reports.
 pub const PROGRESS_INTERVAL: std::time::Duration = std::time::Duration::from_secs(5);
 
@@ -430,8 +452,11 @@ pub fn design_gait(
 }
 
 /// How far from z* (rad/s) the candidate event controllers are compared on the true
-/// closed-loop map.
-pub const CONTROL_TEST_RADIUS: f64 = 0.05;
+/// closed-loop map (about the size of the certified basins).
+pub const CONTROL_TEST_RADIUS: f64 = 0.1;
+
+/// The event controller's saturation (rad of bump amplitude per knob).
+pub const CONTROL_LIMIT: f64 = 0.15;
 
 /// The closed-loop eigenvalue the event controller places (both eigenvalues).
 pub const PLACED_EIGENVALUE: f64 = 0.2;
@@ -457,6 +482,7 @@ pub fn design_control(
                 &ControlEntry {
                     knobs: vec![knob.clone()],
                     gain: vec![[0.0, 0.0]],
+                    limit: None,
                     placed: vec![],
                 },
                 z_star,
@@ -516,6 +542,7 @@ pub fn design_control(
         let entry = ControlEntry {
             knobs: vec![candidates[a].0.clone(), candidates[b].0.clone()],
             gain: vec![k[0], k[1]],
+            limit: Some(CONTROL_LIMIT),
             placed: vec![PLACED_EIGENVALUE, PLACED_EIGENVALUE],
         };
         let closed = GaitSteps {
@@ -570,6 +597,7 @@ pub fn design_library(
     base: &[StepShape; 2],
     turn_deg: f64,
     max_evals: usize,
+    keep_g1: bool,
     opts: &StepOptions,
     mut log: impl FnMut(&str),
 ) -> Result<GaitFile, String> {
@@ -635,60 +663,150 @@ pub fn design_library(
         z0: [-0.3, 1.26],
         max_evals,
     };
-    let g1 = design_gait(
-        biped,
-        &straight,
-        &search,
-        &limits,
-        &search_opts,
-        opts,
-        &mut |p| report("G1", p, &mut log),
-    )?;
+    let g1 = match keep_g1 {
+        false => design_gait(
+            biped,
+            &straight,
+            &search,
+            &limits,
+            &search_opts,
+            opts,
+            &mut |p| report("G1", p, &mut log),
+        )?,
+        true => {
+            // `base` is G1 as designed before, `posture_params` its posture
+            let posture = super::gait::design_posture(biped, posture_params)?;
+            let (steps, fp, summary) = assess(biped, &posture, base, search.z0, &limits, opts)?;
+            Designed {
+                objective: objective(&straight, &summary, &limits),
+                entry: GaitEntry {
+                    name: "G1".into(),
+                    description: "walks straight".into(),
+                    steps,
+                    fixed_point: fp.z,
+                    control: None,
+                },
+                posture: *posture_params,
+                fixed_point: fp,
+                summary,
+            }
+        }
+    };
     log(&describe(&g1));
     let posture = g1.posture;
+    // The turning gaits by continuation in the turn angle: G2 (counter-clockwise) from G1's
+    // shape at `TURN_STEP_DEG`, then each larger target from the last; the largest target whose
+    // design keeps every limit with its heading within ±2° is kept. G0 is G2's mirror image:
+    // swapping the stride's two steps mirrors the periodic orbit (the left step of one is the
+    // right step of the other), so G0 turns by exactly −G2's heading with the same torques,
+    // forces and clearance; only its fixed point (a different phase of the mirrored orbit) is
+    // found anew.
     let mut anti: Vec<Var> = (0..7).map(|i| Var::Bump(i, Sense::Anti)).collect();
     anti.extend((0..7).map(|j| Var::Late(j, Sense::Anti)));
-    let turns = [
-        ("G0", "turns clockwise", -turn_deg.to_radians()),
-        ("G2", "turns counter-clockwise", turn_deg.to_radians()),
-    ];
-    let designed: Vec<Result<Designed, String>> = {
-        use rayon::prelude::*;
-        turns
-            .par_iter()
-            .map(|(name, description, heading)| {
-                let target = Target {
-                    name: name.to_string(),
-                    description: description.to_string(),
-                    heading: *heading,
-                    speed: 0.65,
-                };
-                let search = Search {
-                    posture: &posture,
-                    base: &g1.entry.steps,
-                    vars: &anti,
-                    step: 0.05,
-                    z0: g1.fixed_point.z,
-                    max_evals,
-                };
-                design_gait(
-                    biped,
-                    &target,
-                    &search,
-                    &limits,
-                    &search_opts,
-                    opts,
-                    &mut |_| {},
-                )
-            })
-            .collect()
-    };
-    let mut gaits = vec![];
-    for d in designed {
-        let d = d?;
+    // the lateral shape may also change alike on both steps
+    anti.extend([0, 3, 4].map(|i| Var::Bump(i, Sense::Both)));
+    let mut table: Vec<TurnRow> = vec![];
+    let mut base = g1.entry.steps;
+    let mut z0 = g1.fixed_point.z;
+    let mut chosen: Option<Designed> = None;
+    let mut angle = 0.0f64;
+    while angle < turn_deg - 1e-9 {
+        angle = (angle + TURN_STEP_DEG).min(turn_deg);
+        let target = Target {
+            name: "G2".into(),
+            description: "turns counter-clockwise".into(),
+            heading: angle.to_radians(),
+            speed: 0.65,
+        };
+        let search = Search {
+            posture: &posture,
+            base: &base,
+            vars: &anti,
+            step: 0.03,
+            z0,
+            max_evals,
+        };
+        let label = format!("G2 at {angle}°");
+        let d = design_gait(
+            biped,
+            &target,
+            &search,
+            &limits,
+            &search_opts,
+            opts,
+            &mut |p| report(&label, p, &mut log),
+        )?;
         log(&describe(&d));
-        gaits.push(d);
+        let broken: Vec<String> = d
+            .summary
+            .violations(&limits)
+            .into_iter()
+            .filter(|v| v.what != "closed-loop spectral radius")
+            .map(|v| v.to_string())
+            .collect();
+        let on_target = (d.summary.heading_change_deg - angle).abs() <= 2.0;
+        table.push(TurnRow {
+            target_deg: angle,
+            heading_deg: d.summary.heading_change_deg,
+            speed: d.summary.speed,
+            peak_torque: d
+                .summary
+                .peak_torques
+                .iter()
+                .fold(0.0, |a: f64, b| a.max(*b)),
+            roll_ratio: d.summary.worst_roll_ratio,
+            min_mid_clearance: d.summary.min_mid_clearance,
+            friction_ratio: d.summary.max_friction_ratio,
+            feasible: broken.is_empty() && on_target,
+            binding: if broken.is_empty() && !on_target {
+                vec![format!(
+                    "heading {:+.2}° is more than 2° from the target",
+                    d.summary.heading_change_deg
+                )]
+            } else {
+                broken
+            },
+        });
+        base = d.entry.steps;
+        z0 = d.fixed_point.z;
+        if table.last().is_some_and(|r| r.feasible) {
+            chosen = Some(d);
+        }
     }
+    let g2 = chosen.ok_or("no turning gait keeps every limit, not even the smallest turn")?;
+    let mirrored = [g2.entry.steps[1], g2.entry.steps[0]];
+    let g2_posture = super::gait::design_posture(biped, &posture)?;
+    let (steps0, fp0, summary0) = assess(
+        biped,
+        &g2_posture,
+        &mirrored,
+        g2.fixed_point.z,
+        &limits,
+        opts,
+    )?;
+    let g0 = Designed {
+        entry: GaitEntry {
+            name: "G0".into(),
+            description: "turns clockwise".into(),
+            steps: steps0,
+            fixed_point: fp0.z,
+            control: None,
+        },
+        posture,
+        fixed_point: fp0,
+        objective: f64::NAN,
+        summary: summary0,
+    };
+    log(&describe(&g0));
+    let g2 = Designed {
+        entry: GaitEntry {
+            name: "G2".into(),
+            description: "turns counter-clockwise".into(),
+            ..g2.entry
+        },
+        ..g2
+    };
+    let mut gaits = vec![g0, g2];
     gaits.insert(1, g1);
     let design_posture = super::gait::design_posture(biped, &posture)?;
     let mut entries = vec![];
@@ -712,11 +830,42 @@ pub fn design_library(
     }
     Ok(GaitFile {
         generated_by: format!(
-            "safeswitch biped design (Nelder–Mead with restarts, {max_evals} evaluations per gait, turns ±{turn_deg}°/stride, safeswitch {})",
+            "safeswitch biped design (Nelder–Mead with restarts, {max_evals} evaluations per gait, turn continuation to ±{turn_deg}°/stride, safeswitch {})",
             env!("CARGO_PKG_VERSION")
         ),
         limits,
         posture,
         gaits: entries,
+        turn_table: table,
     })
+}
+
+/// Re-design every gait's event controller in a gait file (shapes, posture and fixed points
+/// kept; each fixed point refined by Newton first).
+pub fn redesign_controls(
+    biped: &Biped,
+    file: &GaitFile,
+    opts: &StepOptions,
+    mut log: impl FnMut(&str),
+) -> Result<GaitFile, String> {
+    let posture = super::gait::design_posture(biped, &file.posture)?;
+    let mut out = file.clone();
+    for entry in &mut out.gaits {
+        let open = gait_steps(&posture, &entry.steps);
+        let fp = fixed_point(biped, &open, entry.fixed_point, 1e-11, opts)?;
+        let (control, jc) = design_control(biped, &open, fp.z, opts)?;
+        log(&format!(
+            "{}: event control on {} ({:?}) and {} ({:?}), closed-loop spectral radius {:.3} (open loop {:.3})",
+            entry.name,
+            control.knobs[0].field,
+            control.knobs[0].steps,
+            control.knobs[1].field,
+            control.knobs[1].steps,
+            spectral_radius(&jc),
+            fp.spectral_radius
+        ));
+        entry.fixed_point = fp.z;
+        entry.control = Some(control);
+    }
+    Ok(out)
 }

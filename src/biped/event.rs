@@ -36,6 +36,12 @@ pub struct ControlEntry {
     pub knobs: Vec<ControlKnob>,
     /// One row per knob: `a_i = gain[i] · (z − z*)`.
     pub gain: Vec<[f64; 2]>,
+    /// Smooth saturation of each update: `a_i = L tanh((K (z − z*))_i / L)` (rad). The
+    /// linearisation at z* is the linear law's; far from z* no parameter moves by more than
+    /// L, so the closed loop stays a gait of the robot on the whole sampled region. Absent:
+    /// the linear law.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub limit: Option<f64>,
     /// The eigenvalues the gain was designed to place (for the record; `biped gaits` reports
     /// the measured ones).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
@@ -69,6 +75,7 @@ pub struct EventLaw {
     /// Per parameter and step, the per-joint amplitude of the [`CONTROL_BUMP`].
     pub directions: Vec<[[f64; NA]; 2]>,
     pub gain: Vec<[f64; 2]>,
+    pub limit: Option<f64>,
 }
 
 impl EventLaw {
@@ -97,19 +104,33 @@ impl EventLaw {
         if !entry.gain.iter().flatten().all(|x| x.is_finite()) {
             return Err("event control: the gain is not finite".into());
         }
+        if let Some(l) = entry.limit
+            && !(l.is_finite() && l > 0.0)
+        {
+            return Err(format!(
+                "event control: limit {l} must be a positive number"
+            ));
+        }
         Ok(EventLaw {
             z_star,
             directions,
             gain: entry.gain.clone(),
+            limit: entry.limit,
         })
     }
 
-    /// `a = K (z − z*)`.
+    /// `a = K (z − z*)`, smoothly saturated at the limit if there is one.
     pub fn parameters(&self, z: [f64; 2]) -> Vec<f64> {
         let dz = [z[0] - self.z_star[0], z[1] - self.z_star[1]];
         self.gain
             .iter()
-            .map(|g| g[0] * dz[0] + g[1] * dz[1])
+            .map(|g| {
+                let a = g[0] * dz[0] + g[1] * dz[1];
+                match self.limit {
+                    Some(l) => l * (a / l).tanh(),
+                    None => a,
+                }
+            })
             .collect()
     }
 
@@ -159,6 +180,7 @@ mod tests {
                     },
                 ],
                 gain: vec![[0.5, -1.0], [2.0, 0.25]],
+                limit: None,
                 placed: vec![],
             },
             [0.1, 1.2],
@@ -179,6 +201,15 @@ mod tests {
             }
         }
         assert!(changed);
+        // the saturated law has the same slope at z* and never exceeds its limit
+        let sat = EventLaw {
+            limit: Some(0.1),
+            ..law.clone()
+        };
+        let small = sat.parameters([0.1 + 1e-7, 1.2]);
+        assert!((small[0] - 0.5e-7).abs() < 1e-15 && (small[1] - 2e-7).abs() < 1e-15);
+        let far = sat.parameters([5.0, -3.0]);
+        assert!(far.iter().all(|a| a.abs() < 0.1) && far[0].abs() > 0.099);
         // antisymmetric knob: opposite on the two steps (joint q7 = swing hip roll, index 4)
         let d0 = moved[0].alpha[4][3] - c.alpha[4][3];
         let d1 = moved[1].alpha[4][3] - c.alpha[4][3];
@@ -191,6 +222,7 @@ mod tests {
                         steps: [1.0, 1.0]
                     }],
                     gain: vec![[0.0, 0.0]],
+                    limit: None,
                     placed: vec![]
                 },
                 [0.0, 0.0]

@@ -274,6 +274,10 @@ pub struct GaitFile {
     pub posture: PostureParams,
     #[serde(rename = "gait")]
     pub gaits: Vec<GaitEntry>,
+    /// The design's turn-angle table: for each target heading change per stride, the best
+    /// turning gait found and the limits it breaks (`biped design`).
+    #[serde(default, rename = "turn", skip_serializing_if = "Vec::is_empty")]
+    pub turn_table: Vec<super::design::TurnRow>,
 }
 
 /// A gait ready to simulate.

@@ -263,6 +263,16 @@ fn fit_gait(
     }
     let (fit, report) = fit_select(&samples, &region, settings.min_degree..=settings.max_degree)
         .map_err(|e| RegionFailure::Other(format!("gait {}: {e}", gait.name)))?;
+    if std::env::var_os("SAFESWITCH_DEBUG_BASINS").is_some() {
+        eprintln!(
+            "fit {}: degree {}, max residual {:.3e}, held-out {:.3e}, candidates {:?}",
+            gait.name,
+            report.degree,
+            report.max_residual,
+            report.heldout_max_residual,
+            report.candidates
+        );
+    }
     // Deviation coordinates about the rational z*: f(x) = ρ̂(z* + x) − z*, constant term
     // dropped so that f(0) = 0 exactly.
     let den = BigInt::from(1u64) << settings.coefficient_bits as usize;
