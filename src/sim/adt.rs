@@ -7,51 +7,13 @@
 //! `T_k = N0 − E_k`: a bucket of capacity `N0`, starting full, refilled by `1/Na` and charged 1
 //! per switch in the same step, then capped at `N0`, must never be negative
 //! (`proofs/dwell-time.md`). For `Na = a/b` everything is scaled by `a`, so the bucket is
-//! integer arithmetic: capacity `N0·a`, refill `b`, charge `a`.
+//! integer arithmetic: capacity `N0·a`, refill `b`, charge `a`. The bucket itself lives in
+//! `safeswitch-guard` (`no_std`, shared with the run-time guard); the signal-level helpers here.
 
-/// The token bucket of ADT(N0, a/b), in units of `1/a` token.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct TokenBucket {
-    capacity: u64,
-    refill: u64,
-    charge: u64,
-    tokens: u64,
-}
-
-impl TokenBucket {
-    /// `n0` switches of chatter, average dwell time `na_num/na_den` steps.
-    pub fn new(n0: u32, na_num: u32, na_den: u32) -> Self {
-        let a = u64::from(na_num.max(1));
-        let capacity = u64::from(n0) * a;
-        TokenBucket {
-            capacity,
-            refill: u64::from(na_den),
-            charge: a,
-            tokens: capacity,
-        }
-    }
-
-    /// Whether a switch at the next step keeps the bucket non-negative.
-    pub fn can_switch(&self) -> bool {
-        self.tokens + self.refill >= self.charge
-    }
-
-    /// Advances one step; `switch` says whether σ changes at this step. Returns `false` (and
-    /// leaves the bucket unchanged) if that would violate ADT.
-    pub fn step(&mut self, switch: bool) -> bool {
-        let filled = self.tokens + self.refill;
-        let after = if switch {
-            match filled.checked_sub(self.charge) {
-                Some(t) => t,
-                None => return false,
-            }
-        } else {
-            filled
-        };
-        self.tokens = after.min(self.capacity);
-        true
-    }
-}
+/// The token bucket of ADT(N0, a/b), in units of `1/a` token: the run-time guard's
+/// implementation (crate `safeswitch-guard`), so that `simulate` and a robot's supervisor
+/// decide every switch by the same code.
+pub use safeswitch_guard::TokenBucket;
 
 /// Switch indicators `s_m` (`m = 1 … len−1`) of a signal.
 pub fn switches(signal: &[usize]) -> Vec<bool> {
@@ -79,4 +41,26 @@ pub fn admissible_by_definition(s: &[bool], n0: u32, na_num: u32, na_den: u32) -
         }
     }
     true
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_bucket_is_the_guards() {
+        let b: safeswitch_guard::TokenBucket = TokenBucket::new(1, 3, 1);
+        assert_eq!(b, safeswitch_guard::TokenBucket::try_new(1, 3, 1).unwrap());
+    }
+
+    #[test]
+    fn bucket_and_definition_on_a_known_signal() {
+        // ADT(1, 3/1): switches at steps 1 and 3 are fine, a third at step 5 is not
+        // (3 > 1 + 5/3), at step 6 it is (3 ≤ 1 + 6/3).
+        let ok = switches(&[0, 1, 1, 0, 0, 0, 2]);
+        let bad = switches(&[0, 1, 1, 0, 0, 2]);
+        assert_eq!(ok, [true, false, true, false, false, true]);
+        assert!(admissible(&ok, 1, 3, 1) && admissible_by_definition(&ok, 1, 3, 1));
+        assert!(!admissible(&bad, 1, 3, 1) && !admissible_by_definition(&bad, 1, 3, 1));
+    }
 }
