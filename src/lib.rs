@@ -8,6 +8,7 @@ pub mod certify;
 pub mod examples;
 pub mod expr;
 pub mod fit;
+pub mod guard;
 pub mod io;
 pub mod library;
 pub mod ode;
