@@ -108,13 +108,17 @@ fn construction_errors_leave_an_invalid_state() {
         ((1, 1, 1, 0, 0), PRIMITIVES),
         ((1, 1, 1, MAX_PRIMITIVES + 1, 0), PRIMITIVES),
         ((1, 1, 1, 3, 3), RANGE),
+        ((1, 1, 1, 3, 4), RANGE),
         ((1, 0, 1, 3, 0), DWELL),
         ((1, 1, 0, 3, 0), DWELL),
         ((u64::MAX, 2, 1, 3, 0), OVERFLOW),
         ((u64::MAX - 1, 1, 2, 3, 0), OVERFLOW),
     ] {
         let (n0, a, b, n, initial) = args;
-        let (got, mut raw) = init(n0, a, b, n, initial);
+        // A failed init over a working guard: the storage is zeroed, so it refuses everything.
+        let (_, mut raw) = init(2, 3, 1, 3, 1);
+        // SAFETY: `raw` is live, aligned, unaliased storage of the header's layout.
+        let got = unsafe { safeswitch_guard_init(ptr(&mut raw), n0, a, b, n, initial) };
         assert_eq!(got, code, "{args:?}");
         assert_eq!(raw, Raw::default(), "a failed init zeroes the storage");
         assert_eq!(all_calls(&mut raw, 0), ([STATE; 4], true));

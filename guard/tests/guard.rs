@@ -227,7 +227,10 @@ fn construction_limits() {
         (MAX_PRIMITIVES, MAX_PRIMITIVES - 1)
     );
     assert_eq!(MAX_PRIMITIVES, 2_147_483_647);
-    assert_eq!(Guard::new(1, 1, 1, 3, 3), Err(GuardError::OutOfRange));
+    for initial in [3, 4, u32::MAX] {
+        assert_eq!(Guard::new(1, 1, 1, 3, initial), Err(GuardError::OutOfRange));
+    }
+    assert_eq!(Guard::new(1, 1, 1, 3, 2).map(|g| g.current()), Ok(2));
     assert_eq!(Guard::new(1, 0, 1, 3, 0), Err(GuardError::BadDwell));
     assert_eq!(Guard::new(1, 1, 0, 3, 0), Err(GuardError::BadDwell));
     assert_eq!(Guard::new(u64::MAX, 2, 1, 3, 0), Err(GuardError::Overflow));
