@@ -1,0 +1,292 @@
+//! Each obligation of `check_switching` (and of the basin check behind it) refused on its own:
+//! the demo reference certificate with one claim moved just past what its proof allows,
+//! re-signed under a test key so that only the obligation can refuse it, and the refusal must
+//! name that obligation. Boundary cases (a claim exactly at its limit) are accepted or refused
+//! as the strict or non-strict inequality of `proofs/` says.
+
+mod common;
+
+use common::{rational, reference_body, text, verify_body};
+use num_bigint::BigInt;
+use num_rational::BigRational;
+use num_traits::{One, Zero};
+use safeswitch_kernel::KernelError;
+use safeswitch_kernel::verify::VerifyError;
+use serde_json::Value;
+
+type Q = BigRational;
+
+fn demo() -> Value {
+    reference_body("demo-three-gaits")
+}
+
+fn ratio(n: i64, d: i64) -> Q {
+    Q::new(BigInt::from(n), BigInt::from(d))
+}
+
+/// The kind and context of an obligation failure.
+fn failure(body: &Value) -> (&'static str, String) {
+    match verify_body(body) {
+        Ok(_) => ("accepted", String::new()),
+        Err(VerifyError::Obligation(e)) => match e {
+            KernelError::Limit { context, .. } => ("limit", context),
+            KernelError::Shape { context, .. } => ("shape", context),
+            KernelError::Matrix { context, .. } => ("matrix", context),
+            KernelError::Range { context, .. } => ("range", context),
+            KernelError::IdentityMismatch { context, .. } => ("identity", context),
+            KernelError::NotFixedPoint { context, .. } => ("fixed point", context),
+        },
+        Err(e) => ("not an obligation", e.to_string()),
+    }
+}
+
+#[track_caller]
+fn refused(body: &Value, kind: &str, context: &str) {
+    let (k, c) = failure(body);
+    assert!(
+        k == kind && c.starts_with(context),
+        "expected a {kind} failure in {context:?}, got {k} in {c:?}"
+    );
+}
+
+#[track_caller]
+fn accepted(body: &Value) {
+    if let Err(e) = verify_body(body) {
+        panic!("refused: {e}");
+    }
+}
+
+fn set(body: &Value, pointer: &str, v: Value) -> Value {
+    let mut b = body.clone();
+    *b.pointer_mut(pointer).expect(pointer) = v;
+    b
+}
+
+fn get(body: &Value, pointer: &str) -> Q {
+    rational(body.pointer(pointer).expect(pointer))
+}
+
+#[test]
+fn the_demo_certificate_is_accepted_re_signed() {
+    accepted(&demo());
+}
+
+#[test]
+fn the_common_decay() {
+    let b = demo();
+    let lambda = get(&b, "/decay");
+    refused(&set(&b, "/decay", text(&Q::one())), "range", "decay λ");
+    refused(&set(&b, "/decay", text(&Q::zero())), "range", "decay λ");
+    // below a primitive's own λ_p
+    let below = &lambda - ratio(1, 1000);
+    refused(&set(&b, "/decay", text(&below)), "range", "decay λ");
+}
+
+#[test]
+fn kappa_omega_and_mu() {
+    let b = demo();
+    refused(&set(&b, "/kappa", text(&Q::zero())), "range", "κ");
+    // κ above the smallest basin level
+    let levels: Vec<Q> = (0..3)
+        .map(|i| get(&b, &format!("/primitives/{i}/level")))
+        .collect();
+    let min_c = levels.iter().min().unwrap().clone();
+    refused(
+        &set(&b, "/kappa", text(&(&min_c + ratio(1, 1_000_000)))),
+        "range",
+        "κ",
+    );
+    // ω below the largest pair bound t (ω equal to it is allowed)
+    let ts: Vec<Q> = b["omega"]["pairs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| rational(&p["t"]))
+        .collect();
+    let t_max = ts.iter().max().unwrap().clone();
+    let omega = get(&b, "/omega/value");
+    assert!(omega >= t_max);
+    refused(
+        &set(
+            &b,
+            "/omega/value",
+            text(&(&t_max - ratio(1, 1_000_000_000))),
+        ),
+        "range",
+        "ω pair",
+    );
+    // μ just below ω/κ
+    let kappa = get(&b, "/kappa");
+    let mu_min = &omega / &kappa;
+    refused(
+        &set(&b, "/mu", text(&(&mu_min - ratio(1, 1_000_000_000)))),
+        "range",
+        "μ",
+    );
+    // a pair's τ negative
+    refused(
+        &set(&b, "/omega/pairs/1/tau", text(&ratio(-1, 2))),
+        "range",
+        "ω pair",
+    );
+    // a pair's t lowered: its S-lemma matrix is no longer PSD
+    let t1 = get(&b, "/omega/pairs/1/t");
+    refused(
+        &set(&b, "/omega/pairs/1/t", text(&(&t1 / ratio(2, 1)))),
+        "matrix",
+        "ω pair",
+    );
+}
+
+#[test]
+fn the_pair_sets() {
+    let b = demo();
+    // a pair twice (the last replaced by the first)
+    let mut dup = b.clone();
+    let first = dup["omega"]["pairs"][0].clone();
+    let n = dup["omega"]["pairs"].as_array().unwrap().len();
+    dup["omega"]["pairs"][n - 1] = first;
+    refused(&dup, "shape", "ω pairs");
+    // a pair missing
+    let mut missing = b.clone();
+    missing["nesting"]["pairs"].as_array_mut().unwrap().pop();
+    refused(&missing, "shape", "nesting pairs");
+    // a pair naming primitive 3 of 3
+    refused(
+        &set(&b, "/omega/pairs/0/q", Value::from(3)),
+        "shape",
+        "ω pairs",
+    );
+    refused(
+        &set(&b, "/omega/pairs/0/p", Value::from(3)),
+        "shape",
+        "ω pairs",
+    );
+}
+
+#[test]
+fn nesting() {
+    let b = demo();
+    refused(&set(&b, "/nesting/r_star", text(&Q::zero())), "range", "r*");
+    // a nesting bound raised to the basin level c_q itself (t < c_q is required)
+    let pairs = b["nesting"]["pairs"].as_array().unwrap();
+    let (i, p) = pairs
+        .iter()
+        .enumerate()
+        .find(|(_, p)| p["p"] != p["q"])
+        .unwrap();
+    let q = p["q"].as_u64().unwrap();
+    let c_q = get(&b, &format!("/primitives/{q}/level"));
+    refused(
+        &set(&b, &format!("/nesting/pairs/{i}/t"), text(&c_q)),
+        "range",
+        "nesting pair",
+    );
+}
+
+#[test]
+fn epsilon_and_the_average_dwell_time() {
+    let b = demo();
+    let lambda = get(&b, "/decay");
+    refused(&set(&b, "/epsilon", text(&lambda)), "range", "ε");
+    refused(&set(&b, "/epsilon", text(&Q::one())), "range", "ε");
+    refused(&set(&b, "/na/num", Value::from(0)), "range", "N̄a");
+    refused(&set(&b, "/na/den", Value::from(0)), "range", "N̄a");
+    // N̄a = num/den lowered by one step of the numerator: (ε/λ)^(num−1) < μ^den
+    let num = b["na"]["num"].as_u64().unwrap();
+    refused(&set(&b, "/na/num", Value::from(num - 1)), "range", "N̄a");
+    // not in lowest terms but equal: accepted
+    let den = b["na"]["den"].as_u64().unwrap();
+    let mut scaled = set(&b, "/na/num", Value::from(2 * num));
+    scaled["na"]["den"] = Value::from(2 * den);
+    accepted(&scaled);
+}
+
+#[test]
+fn the_chatter_bound_and_the_disturbance_bounds() {
+    let b = demo();
+    refused(&set(&b, "/n0", Value::from(0)), "range", "N̄0");
+    refused(
+        &set(&b, "/disturbance/delta", text(&ratio(-1, 1000))),
+        "range",
+        "δ",
+    );
+    // L_p below λ_max(P_p): L·I − P is not PSD
+    let l0 = get(&b, "/disturbance/lambda_max/0");
+    refused(
+        &set(&b, "/disturbance/lambda_max/0", text(&(&l0 / ratio(2, 1)))),
+        "matrix",
+        "L·I − P",
+    );
+    // s_p negative, and s_p² just below λ·c_p·L_p
+    refused(
+        &set(&b, "/disturbance/sqrt_bound/0", text(&ratio(-1, 2))),
+        "range",
+        "disturbance bounds",
+    );
+    let s0 = get(&b, "/disturbance/sqrt_bound/0");
+    refused(
+        &set(
+            &b,
+            "/disturbance/sqrt_bound/0",
+            text(&(&s0 * ratio(999, 1000))),
+        ),
+        "range",
+        "disturbance bounds",
+    );
+    // one bound too few
+    let mut short = b.clone();
+    short["disturbance"]["sqrt_bound"]
+        .as_array_mut()
+        .unwrap()
+        .pop();
+    refused(&short, "shape", "disturbance");
+    // with δ = 0 the obligation is μ^N̄0·ω ≤ r*: N̄0 far too large fails it
+    let mut big = set(&b, "/disturbance/delta", text(&Q::zero()));
+    big["n0"] = Value::from(60);
+    refused(&big, "range", "N̄0 and δ");
+}
+
+#[test]
+fn each_basin_is_checked() {
+    let b = demo();
+    // the level raised: the identity no longer holds
+    let c = get(&b, "/primitives/1/level");
+    refused(
+        &set(&b, "/primitives/1/level", text(&(&c * ratio(11, 10)))),
+        "identity",
+        "primitive G1-straight",
+    );
+    // a primitive's λ_p lowered: the identity breaks
+    let lp = get(&b, "/primitives/2/decay");
+    refused(
+        &set(&b, "/primitives/2/decay", text(&(&lp * ratio(9, 10)))),
+        "identity",
+        "primitive G2-left",
+    );
+    // one Gram entry of the remainder changed by one unit of its denominator (symmetrically)
+    let x = get(&b, "/primitives/0/remainder/gram/0/1");
+    let y = &x + Q::new(BigInt::one(), x.denom().clone());
+    let mut g = set(&b, "/primitives/0/remainder/gram/0/1", text(&y));
+    g["primitives"][0]["remainder"]["gram"][1][0] = text(&y);
+    refused(&g, "identity", "primitive G0-right");
+    // a map coefficient changed: the fixed point or the identity breaks
+    let c0 = get(&b, "/primitives/0/map/0/0/c");
+    let changed = set(
+        &b,
+        "/primitives/0/map/0/0/c",
+        text(&(&c0 + ratio(1, 1_000_000))),
+    );
+    let (k, ctx) = failure(&changed);
+    assert!(
+        (k == "fixed point" || k == "identity") && ctx.starts_with("primitive G0-right"),
+        "{k} in {ctx}"
+    );
+    // different dimensions
+    let mut dim = b.clone();
+    dim["primitives"][1]["fixed_point"]
+        .as_array_mut()
+        .unwrap()
+        .pop();
+    assert_ne!(failure(&dim).0, "accepted");
+}
