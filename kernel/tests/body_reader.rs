@@ -202,3 +202,14 @@ fn exact_division_keeps_elimination_small() {
     assert_eq!(check_pd(&m), Ok(()));
     assert!(t.elapsed().as_secs() < 20, "took {:?}", t.elapsed());
 }
+
+#[test]
+fn canonical_json_refuses_nesting_past_its_depth() {
+    use safeswitch_kernel::envelope::{CanonError, MAX_CANONICAL_DEPTH};
+    let nest = |d: usize| (0..d).fold(Value::Null, |v, _| Value::Array(vec![v]));
+    assert!(safeswitch_kernel::canonical_json(&nest(MAX_CANONICAL_DEPTH)).is_ok());
+    assert!(matches!(
+        safeswitch_kernel::canonical_json(&nest(MAX_CANONICAL_DEPTH + 1)),
+        Err(CanonError::TooDeep { .. })
+    ));
+}
