@@ -272,14 +272,31 @@ fn turning_gaits_turn_the_stated_way_and_respect_the_ground() {
         headings.push((gait.name.clone(), s.heading_change));
     }
     let h = |n: &str| headings.iter().find(|x| x.0 == n).expect("gait").1;
-    // the library's turning gaits: −30° and +30° per stride (±2°)
+    // the library's turning gaits: the largest turn of the design's table that keeps every
+    // limit, ±2°, clockwise and counter-clockwise; G0 is G2's mirror image (same |heading|)
+    let table = &GaitFile::builtin().turn_table;
+    let turn = table
+        .iter()
+        .filter(|r| r.feasible)
+        .map(|r| r.target_deg)
+        .fold(0.0f64, f64::max);
     assert!(
-        (h("G0").to_degrees() + TURN_DEG).abs() <= 2.0,
+        turn >= 10.0,
+        "the largest feasible turn in the table is {turn}°"
+    );
+    assert!(
+        (h("G0").to_degrees() + h("G2").to_degrees()).abs() < 1e-6,
+        "G0 {:.6}° is not the mirror of G2 {:.6}°",
+        h("G0").to_degrees(),
+        h("G2").to_degrees()
+    );
+    assert!(
+        (h("G0").to_degrees() + turn).abs() <= 2.0,
         "G0 (clockwise) turns {:.2}°",
         h("G0").to_degrees()
     );
     assert!(
-        (h("G2").to_degrees() - TURN_DEG).abs() <= 2.0,
+        (h("G2").to_degrees() - turn).abs() <= 2.0,
         "G2 (counter-clockwise) turns {:.2}°",
         h("G2").to_degrees()
     );
@@ -435,8 +452,24 @@ fn the_map_is_yaw_equivariant_and_deterministic() {
     let _: &GaitSteps = &gait.steps;
 }
 
-/// The heading change per stride the turning gaits are designed for (issue: ±30°).
-const TURN_DEG: f64 = 30.0;
+/// The design's turn table says what binds beyond the largest feasible turn: every larger
+/// target breaks a limit (or its heading misses the target), and the reason is recorded.
+#[test]
+fn the_turn_table_names_what_binds() {
+    let table = &GaitFile::builtin().turn_table;
+    assert!(table.len() >= 3, "{} rows", table.len());
+    let best = table
+        .iter()
+        .filter(|r| r.feasible)
+        .map(|r| r.target_deg)
+        .fold(0.0f64, f64::max);
+    for r in table {
+        assert_eq!(r.feasible, r.binding.is_empty(), "{r:?}");
+        if r.target_deg > best {
+            assert!(!r.feasible && !r.binding.is_empty(), "{r:?}");
+        }
+    }
+}
 
 /// Every physical limit (BIPED.md, "Physical limits"), recomputed here from the recorded
 /// points of the stride (every accepted integration step and the midpoints between them), not

@@ -727,7 +727,7 @@ pub fn design_library(
             max_evals,
         };
         let label = format!("G2 at {angle}°");
-        let d = design_gait(
+        let d = match design_gait(
             biped,
             &target,
             &search,
@@ -735,7 +735,26 @@ pub fn design_library(
             &search_opts,
             opts,
             &mut |p| report(&label, p, &mut log),
-        )?;
+        ) {
+            Ok(d) => d,
+            Err(e) => {
+                // the final (tight-tolerance) evaluation failed: record it and go on from the
+                // last design
+                log(&format!("{label}: no gait ({e})"));
+                table.push(TurnRow {
+                    target_deg: angle,
+                    heading_deg: f64::NAN,
+                    speed: f64::NAN,
+                    peak_torque: f64::NAN,
+                    roll_ratio: f64::NAN,
+                    min_mid_clearance: f64::NAN,
+                    friction_ratio: f64::NAN,
+                    feasible: false,
+                    binding: vec![format!("no periodic gait found: {e}")],
+                });
+                continue;
+            }
+        };
         log(&describe(&d));
         let broken: Vec<String> = d
             .summary

@@ -30,7 +30,8 @@ pub struct BipedLibrarySettings {
     pub half_width: [f64; 2],
     /// Chebyshev–Lobatto points per axis.
     pub per_axis: usize,
-    /// Candidate fit degrees (chosen by held-out error).
+    /// Candidate fit degrees (chosen by held-out error). At most 5: the degree-6 fits of the
+    /// event-controlled maps give SDPs the solver cannot finish (a basin of level ~1e-8).
     pub min_degree: usize,
     pub max_degree: usize,
     /// Fit coefficients are rounded to multiples of 2^-bits.
@@ -38,9 +39,10 @@ pub struct BipedLibrarySettings {
     /// Force magnitude of the sensitivity probe, N.
     pub force_probe: f64,
     /// Common decay λ of the basin search ("auto" — halfway between each V's linear rate and
-    /// 1 — when None). The default 13/20 is below "auto"'s 4/5: the biped's basins are limited
-    /// by the sampled regions, not by the SoS, so a faster decay costs almost no basin and
-    /// halves N̄a = ln μ / ln(ε/λ) (README, "the decay λ").
+    /// 1 — when None). The default 1/2: the event-controlled gaits contract at 0.2 per stride
+    /// (V at 0.04), and the basins are limited by the sampled regions, not by the SoS, so a
+    /// fast decay costs almost no basin and shortens N̄a = ln μ / ln(ε/λ) (README, "the decay
+    /// λ").
     pub decay: Option<String>,
     /// κ: "auto" (largest N̄0, then smallest N̄a), "max-margin" (largest nesting slack, hence
     /// δ) or an exact number.
@@ -67,10 +69,10 @@ impl Default for BipedLibrarySettings {
             half_width: [0.11, 0.165],
             per_axis: 15,
             min_degree: 1,
-            max_degree: 6,
+            max_degree: 5,
             coefficient_bits: 40,
             force_probe: 5.0,
-            decay: Some("13/20".into()),
+            decay: Some("1/2".into()),
             kappa: "max-margin".into(),
             epsilon: Some("19/20".into()),
             rtol: 1e-11,
