@@ -183,7 +183,9 @@ fn every_gait_has_an_exponentially_stable_fixed_point() {
     for gait in &g {
         let z = rho(&b, &gait.steps, gait.fixed_point, &opts).expect("stride");
         let res = (z[0] - gait.fixed_point[0]).hypot(z[1] - gait.fixed_point[1]);
-        assert!(res < 1e-10, "{}: ‖ρ(z*) − z*‖ = {res:.2e}", gait.name);
+        // z* was found by the design at rtol 1e-11; the default integration (rtol 1e-10) moves
+        // the stride's end by ~1e-10
+        assert!(res < 5e-10, "{}: ‖ρ(z*) − z*‖ = {res:.2e}", gait.name);
         let j = safeswitch::biped::gait::jacobian(&b, &gait.steps, gait.fixed_point, 1e-6, &opts)
             .expect("jacobian");
         let r = spectral_radius(&j);

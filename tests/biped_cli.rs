@@ -31,6 +31,11 @@ fn gaits_prints_every_gait_with_its_checks() {
         assert!(g["min_normal_force"].as_f64().unwrap() > 0.0);
         assert!(g["max_friction_ratio"].as_f64().unwrap() < 0.6);
         assert!(g["speed"].as_f64().unwrap() > 0.3);
+        assert!(
+            g["spectral_radius"].as_f64().unwrap()
+                < g["open_loop_spectral_radius"].as_f64().unwrap()
+        );
+        assert!(g["worst_roll_ratio"].as_f64().unwrap() <= 1.0);
     }
     assert!(gaits[0]["heading_change_deg"].as_f64().unwrap() < -1.0);
     assert!(gaits[2]["heading_change_deg"].as_f64().unwrap() > 1.0);
@@ -40,9 +45,12 @@ fn gaits_prints_every_gait_with_its_checks() {
         "fixed point",
         "eigenvalues",
         "heading change",
-        "peak torques",
+        "with the event controller",
+        "peak |τ| / limit",
+        "|τ_q3|/(b·F_N)",
         "friction ratio",
-        "clearance",
+        "lowest over the middle 60 %",
+        "every physical limit kept",
     ] {
         assert!(table.contains(needle), "no `{needle}` in\n{table}");
     }
@@ -135,7 +143,7 @@ fn simulate_runs_the_biped_certificate_on_the_true_maps() {
         "--pubkey",
         "certificates/biped3d.pub",
         "--leader",
-        "straight",
+        "curve",
         "--figures",
         dir.to_str().unwrap(),
     ]);
@@ -152,7 +160,11 @@ fn simulate_runs_the_biped_certificate_on_the_true_maps() {
     };
     let single = lateral(&line("G1 alone"));
     let supervised = lateral(&line("certified supervisor"));
-    assert!(single.abs() > 1.0, "G1 alone did not drift: {single}");
+    // on the curve, G1 alone ends metres off the path; the supervisor follows it
+    assert!(
+        single.abs() > 1.0,
+        "G1 alone did not leave the curve: {single}"
+    );
     assert!(
         supervised.abs() < 0.5 * single.abs(),
         "{supervised} vs {single}"
@@ -167,9 +179,9 @@ fn simulate_runs_the_biped_certificate_on_the_true_maps() {
         "{verdict}"
     );
     for f in [
-        "leader-straight-path.svg",
-        "leader-straight-signal.svg",
-        "leader-straight-basins.svg",
+        "leader-curve-path.svg",
+        "leader-curve-signal.svg",
+        "leader-curve-basins.svg",
     ] {
         let text = std::fs::read_to_string(dir.join(f)).unwrap();
         assert!(

@@ -90,14 +90,16 @@ fn biped_design_reports_progress() {
     );
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "{err}");
-    // a progress line per gait at least (the first evaluation is reported at once)
-    for gait in ["G1", "G0", "G2"] {
+    // a progress line per optimisation at least (the first evaluation is reported at once):
+    // G1, then each stage of the turn continuation of G2; G0 is G2 mirrored (not optimised)
+    for stage in ["G1: ", "G2 at 5°: ", "G2 at 30°: "] {
         assert!(
-            err.lines().any(|l| l.starts_with(&format!("{gait}: "))
+            err.lines().any(|l| l.starts_with(stage)
                 && l.contains(" evaluations so far")
                 && l.contains("best objective ")),
-            "no progress for {gait} in\n{err}"
+            "no progress for {stage:?} in\n{err}"
         );
     }
+    assert!(err.lines().any(|l| l.starts_with("G0: z* = ")), "{err}");
     assert!(out.exists());
 }

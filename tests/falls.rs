@@ -22,6 +22,19 @@ fn setup() -> (Biped, Gait) {
     (b, gait)
 }
 
+/// G1 of the previous, open-loop gait library (a fixture: `tests/data/open-loop-gaits.toml`).
+/// The overshoot construction (end posture reached early) needs a step whose constraints can
+/// be extrapolated past s = 1; the event-controlled library's late bumps make the closed loop
+/// singular there (the integrator stops with a too-small step before s = 1.3), which is a
+/// `Dynamics` failure, not an overshoot.
+fn setup_open_loop() -> (Biped, Gait) {
+    let b = Biped::builtin();
+    let file = GaitFile::parse(include_str!("data/open-loop-gaits.toml")).expect("fixture");
+    let (_, g) = file.gaits(&b).expect("fixture gaits");
+    let gait = g.into_iter().find(|x| x.name == "G1").expect("G1");
+    (b, gait)
+}
+
 fn origin() -> Frame {
     Frame {
         mirrored: false,
@@ -202,7 +215,7 @@ fn a_swing_knee_straightened_mid_step_scuffs() {
 
 #[test]
 fn a_step_that_ends_its_posture_early_overshoots() {
-    let (b, gait) = setup();
+    let (b, gait) = setup_open_loop();
     let mut steps = gait.steps.clone();
     // the end posture (both feet level) is reached 0.2 rad of stance-leg rotation early, so
     // at the end of the phase the swing foot is still in the air and never comes down

@@ -591,6 +591,7 @@ pub fn design_control(
 
 /// The default design: the straight gait G1 with the common posture first, then the two
 /// turning gaits from it, then an event controller for each.
+#[allow(clippy::too_many_arguments)]
 pub fn design_library(
     biped: &Biped,
     posture_params: &PostureParams,
@@ -709,6 +710,8 @@ pub fn design_library(
     let mut base = g1.entry.steps;
     let mut z0 = g1.fixed_point.z;
     let mut chosen: Option<Designed> = None;
+    // if no stage meets its target, the largest turn that keeps every limit (else the first)
+    let mut fallback: Option<Designed> = None;
     let mut angle = 0.0f64;
     while angle < turn_deg - 1e-9 {
         angle = (angle + TURN_STEP_DEG).min(turn_deg);
@@ -788,11 +791,24 @@ pub fn design_library(
         });
         base = d.entry.steps;
         z0 = d.fixed_point.z;
-        if table.last().is_some_and(|r| r.feasible) {
+        let row = table.last().expect("a row was pushed");
+        if row.feasible {
             chosen = Some(d);
+        } else if fallback.is_none() || row.binding.iter().all(|b| b.starts_with("heading")) {
+            fallback = Some(d);
         }
     }
-    let g2 = chosen.ok_or("no turning gait keeps every limit, not even the smallest turn")?;
+    let g2 = match (chosen, fallback) {
+        (Some(d), _) => d,
+        (None, Some(d)) => {
+            log(&format!(
+                "warning: no turn met its target within ±2° with every limit kept; keeping the design with heading {:+.2}°/stride",
+                d.summary.heading_change_deg
+            ));
+            d
+        }
+        (None, None) => return Err("no turning gait found at any target".into()),
+    };
     let mirrored = [g2.entry.steps[1], g2.entry.steps[0]];
     let g2_posture = super::gait::design_posture(biped, &posture)?;
     let (steps0, fp0, summary0) = assess(

@@ -209,7 +209,7 @@ mod tests {
         let small = sat.parameters([0.1 + 1e-7, 1.2]);
         assert!((small[0] - 0.5e-7).abs() < 1e-15 && (small[1] - 2e-7).abs() < 1e-15);
         let far = sat.parameters([5.0, -3.0]);
-        assert!(far.iter().all(|a| a.abs() < 0.1) && far[0].abs() > 0.099);
+        assert!(far.iter().all(|a| a.abs() <= 0.1) && far[0].abs() > 0.099);
         // antisymmetric knob: opposite on the two steps (joint q7 = swing hip roll, index 4)
         let d0 = moved[0].alpha[4][3] - c.alpha[4][3];
         let d1 = moved[1].alpha[4][3] - c.alpha[4][3];

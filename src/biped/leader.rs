@@ -345,6 +345,22 @@ pub fn phi(impulse_world: [f64; 2], heading: f64) -> f64 {
     fy.atan2(fx)
 }
 
+/// The angle β (rad, counter-clockwise) between a gait's direction of travel and its stance-foot
+/// yaw at the pre-impact instant: the direction of one free stride's displacement from z* at
+/// yaw 0, less half the stride's heading change. 0 if the stride fails.
+pub fn travel_offset(biped: &Biped, gait: &Gait) -> f64 {
+    match crate::biped::stride::stride(
+        biped,
+        &gait.steps,
+        gait.fixed_point,
+        &crate::biped::ConstantForce::default(),
+        &StepOptions::default(),
+    ) {
+        Ok(o) => o.displacement.y.atan2(o.displacement.x) - 0.5 * o.heading_change,
+        Err(_) => 0.0,
+    }
+}
+
 /// A world-frame horizontal vector in the frame of a robot facing `heading` (forward, left).
 pub fn robot_frame(v: [f64; 2], heading: f64) -> [f64; 2] {
     let (s, c) = heading.sin_cos();
@@ -517,7 +533,13 @@ pub fn run_partial(
         foot: Vector3::zeros(),
         t0: 0.0,
     };
-    let psi0 = world_heading(&pre, &frame);
+    // The robot's "forward" is its direction of travel, not the stance-foot yaw at the
+    // pre-impact instant: the yaw swings within a stride, and the gaits walk at a fixed angle
+    // β from their pre-impact yaw (20° for the event-controlled G1). β is measured on the
+    // start gait's orbit (the chord of one free stride, less half its turn); the leader's path
+    // starts along it and Φ is taken in that frame.
+    let beta = travel_offset(biped, &gaits[scenario.start_gait]);
+    let psi0 = world_heading(&pre, &frame) + beta;
     let p0 = pelvis_position(biped, &pre, &frame);
     let off = scenario.leader_offset;
     let (s0, c0) = psi0.sin_cos();
@@ -582,6 +604,7 @@ pub fn run_partial(
         let (next_pre, next_frame) = out.end;
         let turn = world_heading(&next_pre, &next_frame) - world_heading(&pre, &frame);
         let heading_end = heading + (turn + PI).rem_euclid(2.0 * PI) - PI;
+        // heading is tracked from psi0, which includes β: the travel frame
         let impulse_robot = robot_frame(impulse, heading_end);
         let phi_k = impulse_robot[1].atan2(impulse_robot[0]);
         strides.push(StrideRecord {

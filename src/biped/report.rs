@@ -69,11 +69,12 @@ impl GaitSummary {
     pub fn violations(&self, limits: &Limits) -> Vec<Violation> {
         let mut v = vec![];
         let mut check = |what: String, value: f64, bound: f64, upper: bool| {
-            let bad = if upper {
-                !(value <= bound)
+            let ok = if upper {
+                value <= bound
             } else {
-                !(value >= bound)
+                value >= bound
             };
+            let bad = !ok; // NaN breaks every limit
             if bad {
                 v.push(Violation { what, value, bound });
             }
