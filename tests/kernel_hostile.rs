@@ -168,7 +168,18 @@ proptest! {
         if run(&b).is_ok() {
             let informational = ["settings", "model", "evidence", "tool"];
             let top: Vec<&String> = b.as_object().map(|m| m.keys().collect()).unwrap_or_default();
-            let changed: Vec<&String> = top.into_iter().filter(|k| b[k.as_str()] != body()[k.as_str()]).collect();
+            // a primitive's `name` labels it for the reader; the mathematics does not use it
+            let unnamed = |v: &Value| {
+                let mut v = v.clone();
+                if let Some(ps) = v.get_mut("primitives").and_then(Value::as_array_mut) {
+                    for p in ps.iter_mut().filter_map(Value::as_object_mut) {
+                        p.remove("name");
+                    }
+                }
+                v
+            };
+            let (bu, ou) = (unnamed(&b), unnamed(body()));
+            let changed: Vec<&String> = top.into_iter().filter(|k| bu[k.as_str()] != ou[k.as_str()]).collect();
             prop_assert!(changed.iter().all(|k| informational.contains(&k.as_str())), "accepted a change to {changed:?}");
         }
     }
