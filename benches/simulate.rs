@@ -19,6 +19,7 @@ fn simulate(c: &mut Criterion) {
         disturbance_factor: 1.0,
         ignore_dwell: false,
         disturbance: None,
+        force_profiles: false,
     };
     let mut group = c.benchmark_group("simulate");
     group.sample_size(10);

@@ -85,9 +85,18 @@ pub enum BoundsError {
         r_star: f64,
     },
     #[error(
-        "no κ in (0, min c_p] gives a chatter bound N̄0 ≥ 1 (r* = {r_star:.6e}): the fixed points are too far apart for these basins"
+        "no κ in (0, min c_p] meets the switching target (a chatter bound N̄0 ≥ 1, or for every-stride switching λμ < 1 and ω < r*; r* = {r_star:.6e}): the fixed points are too far apart for these basins"
     )]
     NoKappa { r_star: f64 },
+    #[error(
+        "every-stride switching fails for κ = {kappa}: it needs λμ < 1 and ω < r*, but λμ = {lambda_mu:.6} and ω = {omega:.6e}, r* = {r_star:.6e}; use a faster decay λ, or switching = \"max-chatter\""
+    )]
+    NoEveryStride {
+        kappa: String,
+        lambda_mu: f64,
+        omega: f64,
+        r_star: f64,
+    },
     #[error("κ = {kappa} must satisfy 0 < κ ≤ min c_p = {min_level}")]
     KappaOutOfRange { kappa: String, min_level: String },
     #[error("ε = {epsilon} must satisfy λ = {lambda} < ε < 1")]

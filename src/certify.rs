@@ -5,7 +5,7 @@ use crate::basin::{Basin, BasinError, BasinOptions, ShapeSearch, certify_basin};
 use crate::bounds::{
     BoundsError, Lyapunov, certify_pair, lambda_max_bound, omega_float, r_star_float, sqrt_upper,
 };
-use crate::library::{Kappa, Library, LyapunovMode};
+use crate::library::{Kappa, Library, LyapunovMode, SwitchingTarget};
 use crate::rational::{simplest_in_interval, simplest_within, to_f64};
 use num_bigint::BigInt;
 use num_rational::BigRational;
@@ -272,59 +272,24 @@ pub fn certify_basins(lib: &Library, basins: Vec<Basin>) -> Result<Certified, Ce
         &ratio,
         &(&ratio * (Q::one() + Q::new(1.into(), BigInt::from(10u64.pow(12))))),
     );
-    let mu_f = to_f64(&mu);
 
-    // 5. N̄0.
-    let n0_real = if mu_f > 1.0 {
-        (r_star_f / to_f64(&omega)).ln() / mu_f.ln()
-    } else {
-        f64::INFINITY
-    };
-    let mut n0: u32 = if n0_real.is_finite() {
-        n0_real.floor().clamp(0.0, 64.0) as u32
-    } else {
-        64
-    };
-    while n0 > 0 && pow(&mu, n0) * &omega > r_star {
-        n0 -= 1;
-    }
-    if n0 == 0 {
-        return Err(BoundsError::NoChatterBound {
-            kappa: kappa.to_string(),
-            reach: mu_f * to_f64(&omega),
-            r_star: r_star_f,
+    // 5–6. N̄0, ε and N̄a.
+    let (n0, epsilon, na_num, na_den, n0_real, na_real) = match lib.settings.switching {
+        SwitchingTarget::MaxChatter => {
+            chatter_and_dwell(lib, &lambda, &kappa, &omega, &mu, &r_star)?
         }
-        .into());
-    }
-
-    // 6. ε and N̄a.
-    let epsilon = match &lib.settings.epsilon {
-        Some(e) => e.clone(),
-        None => default_epsilon(&lambda),
+        SwitchingTarget::EveryStride => every_stride(lib, &lambda, &kappa, &omega, &mu, &r_star)?,
     };
-    if epsilon <= lambda || epsilon >= Q::one() {
-        return Err(BoundsError::EpsilonOutOfRange {
-            epsilon: epsilon.to_string(),
-            lambda: lambda.to_string(),
-        }
-        .into());
-    }
     let eps_over_lambda = &epsilon / &lambda;
-    let na_real = mu_f.ln() / to_f64(&eps_over_lambda).ln();
-    let b = lib.settings.na_denominator;
-    let mut a = (na_real * f64::from(b)).ceil().clamp(1.0, 1e6) as u32;
-    while pow(&eps_over_lambda, a) < pow(&mu, b) {
-        a += 1;
-    }
-    let g = num_integer::gcd(a, b);
-    let (na_num, na_den) = (a / g, b / g);
 
     // 7. δ.
     let mut lambda_max = Vec::with_capacity(np);
     let mut sqrt_bound = Vec::with_capacity(np);
     for (v, c) in vs.iter().zip(&levels) {
         let l = lambda_max_bound(v)?;
-        sqrt_bound.push(sqrt_upper(&(&lambda * c * &l)));
+        // The one-step bound is used where V_p ≤ r* (proofs/dwell-time.md).
+        let reach = if &r_star < c { &r_star } else { c };
+        sqrt_bound.push(sqrt_upper(&(&lambda * reach * &l)));
         lambda_max.push(l);
     }
     let mu_n0 = pow(&mu, n0);
@@ -379,6 +344,7 @@ pub fn certify_basins(lib: &Library, basins: Vec<Basin>) -> Result<Certified, Ce
             delta,
             lambda_max,
             sqrt_bound,
+            force: None,
         },
     };
     let claims = kernel::check_switching(&certificate, &kernel::Limits::default())
@@ -400,6 +366,103 @@ pub fn certify_basins(lib: &Library, basins: Vec<Basin>) -> Result<Certified, Ce
             eigenvalues,
         },
     })
+}
+
+type SwitchingChoice = (u32, Q, u32, u32, f64, f64);
+
+/// The paper's reading: the largest N̄0 with μ^N̄0·ω ≤ r*, then N̄a from ε.
+fn chatter_and_dwell(
+    lib: &Library,
+    lambda: &Q,
+    kappa: &Q,
+    omega: &Q,
+    mu: &Q,
+    r_star: &Q,
+) -> Result<SwitchingChoice, CertifyError> {
+    let (mu_f, r_star_f) = (to_f64(mu), to_f64(r_star));
+    let n0_real = if mu_f > 1.0 {
+        (r_star_f / to_f64(omega)).ln() / mu_f.ln()
+    } else {
+        f64::INFINITY
+    };
+    let mut n0: u32 = if n0_real.is_finite() {
+        n0_real.floor().clamp(0.0, 64.0) as u32
+    } else {
+        64
+    };
+    while n0 > 0 && pow(mu, n0) * omega > *r_star {
+        n0 -= 1;
+    }
+    if n0 == 0 {
+        return Err(BoundsError::NoChatterBound {
+            kappa: kappa.to_string(),
+            reach: mu_f * to_f64(omega),
+            r_star: r_star_f,
+        }
+        .into());
+    }
+    let epsilon = match &lib.settings.epsilon {
+        Some(e) => e.clone(),
+        None => default_epsilon(lambda),
+    };
+    if epsilon <= *lambda || epsilon >= Q::one() {
+        return Err(BoundsError::EpsilonOutOfRange {
+            epsilon: epsilon.to_string(),
+            lambda: lambda.to_string(),
+        }
+        .into());
+    }
+    let eps_over_lambda = &epsilon / lambda;
+    let na_real = mu_f.ln() / to_f64(&eps_over_lambda).ln();
+    let b = lib.settings.na_denominator;
+    let mut a = (na_real * f64::from(b)).ceil().clamp(1.0, 1e6) as u32;
+    while pow(&eps_over_lambda, a) < pow(mu, b) {
+        a += 1;
+    }
+    let g = num_integer::gcd(a, b);
+    Ok((n0, epsilon, a / g, b / g, n0_real, na_real))
+}
+
+/// Every switching signal: N̄0 = 0, N̄a = 1, ε the shortest rational in [λμ, λμ(1 + 10⁻⁹)]
+/// (or the library's ε if it is larger), which needs λμ < 1 and ω < r*.
+fn every_stride(
+    lib: &Library,
+    lambda: &Q,
+    kappa: &Q,
+    omega: &Q,
+    mu: &Q,
+    r_star: &Q,
+) -> Result<SwitchingChoice, CertifyError> {
+    let lm = lambda * mu;
+    if lm >= Q::one() || omega >= r_star {
+        return Err(BoundsError::NoEveryStride {
+            kappa: kappa.to_string(),
+            lambda_mu: to_f64(&lm),
+            omega: to_f64(omega),
+            r_star: to_f64(r_star),
+        }
+        .into());
+    }
+    // ε > λ strictly (μ = 1 would give ε = λ).
+    let low = if &lm > lambda {
+        lm.clone()
+    } else {
+        lambda + (Q::one() - lambda) / q_int(1_000_000)
+    };
+    let high = &low + (Q::one() - &low) / q_int(1_000_000_000);
+    let mut epsilon = simplest_in_interval(&low, &high);
+    if let Some(e) = &lib.settings.epsilon {
+        if *e < lm || *e >= Q::one() {
+            return Err(BoundsError::EpsilonOutOfRange {
+                epsilon: e.to_string(),
+                lambda: format!("{lambda} (and every-stride switching needs ε ≥ λμ = {lm})"),
+            }
+            .into());
+        }
+        epsilon = e.clone();
+    }
+    let na_real = to_f64(mu).ln() / to_f64(&(&epsilon / lambda)).ln();
+    Ok((0, epsilon, 1, 1, 0.0, na_real))
 }
 
 /// ε halfway between λ and 1, as a short rational.
@@ -429,7 +492,8 @@ fn auto_kappa(
         let kappa = cmin * f * (1.0 - 1e-9);
         let omega = omega_float(vs, kappa)?;
         let mu = omega / kappa;
-        if omega * mu >= r_star * (1.0 - 1e-6) {
+        if settings.switching == SwitchingTarget::MaxChatter && omega * mu >= r_star * (1.0 - 1e-6)
+        {
             continue;
         }
         let n0 = if mu > 1.0 + 1e-12 {
@@ -438,6 +502,18 @@ fn auto_kappa(
             64
         };
         let na = mu.ln() / (eps / lambda).ln();
+        if settings.switching == SwitchingTarget::EveryStride {
+            // The δ budget (r* − ω)(1 − ε)/(ε/λ) with ε = λμ.
+            let lm = lambda * mu;
+            if lm >= 1.0 || omega >= r_star {
+                continue;
+            }
+            let score = (r_star - omega) * (1.0 - lm) / mu;
+            if best.is_none_or(|(_, s, _)| score > s) {
+                best = Some((0, score, kappa));
+            }
+            continue;
+        }
         let better = match (&settings.kappa, best) {
             (_, None) => true,
             (Kappa::MaxMargin, Some((_, slack, _))) => r_star / mu.powi(n0 as i32) - omega > slack,

@@ -8,6 +8,7 @@
 //! epsilon = "0.95"      # optional; default halfway between λ and 1
 //! decay = "0.35"        # optional common λ for every basin search
 //! lyapunov = "auto"     # or "each", "common", "equation" (see `LyapunovMode`)
+//! switching = "max-chatter"  # or "every-stride" (see `SwitchingTarget`)
 //!
 //! [[primitive]]
 //! name = "G1"
@@ -47,6 +48,7 @@ struct SettingsFile {
     rel_tol: Option<f64>,
     na_denominator: Option<u32>,
     lyapunov: Option<String>,
+    switching: Option<String>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -82,6 +84,37 @@ pub struct Settings {
     pub na_denominator: u32,
     /// How the primitives' Lyapunov matrices are chosen.
     pub lyapunov: LyapunovMode,
+    /// Which switching class the certificate is made for.
+    pub switching: SwitchingTarget,
+}
+
+/// The switching class a certificate is made for (`proofs/dwell-time.md`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum SwitchingTarget {
+    /// The paper's reading: the largest chatter bound N̄0 with μ^N̄0·ω ≤ r*, then N̄a from ε.
+    /// The margin δ gets what μ^N̄0 leaves.
+    #[default]
+    MaxChatter,
+    /// Every switching signal, a switch at every stride included: N̄0 = 0 and N̄a = 1
+    /// (N(i, k) ≤ k − i always), ε = λμ (needs λμ < 1), and κ chosen for the largest δ. With
+    /// N̄a ≤ 1 a larger N̄0 only costs margin: ADT(N̄0, N̄a) is every signal either way.
+    EveryStride,
+}
+
+impl SwitchingTarget {
+    pub fn name(self) -> &'static str {
+        match self {
+            SwitchingTarget::MaxChatter => "max-chatter",
+            SwitchingTarget::EveryStride => "every-stride",
+        }
+    }
+    pub fn parse(s: &str) -> Option<Self> {
+        match s {
+            "max-chatter" => Some(SwitchingTarget::MaxChatter),
+            "every-stride" => Some(SwitchingTarget::EveryStride),
+            _ => None,
+        }
+    }
 }
 
 /// How the quadratic Lyapunov functions `Vp = (z − z*p)ᵀPp(z − z*p)` of a library are chosen
@@ -249,7 +282,16 @@ fn parse_in(bytes: &[u8], origin: &str) -> Result<Library, LibraryError> {
             "rel_tol = {rel_tol} must be in (0, 0.1)"
         )));
     }
+    let switching = match s.switching.as_deref() {
+        None => SwitchingTarget::MaxChatter,
+        Some(v) => SwitchingTarget::parse(v).ok_or_else(|| {
+            LibraryError::Settings(format!(
+                "switching = {v:?}: expected \"max-chatter\" or \"every-stride\""
+            ))
+        })?,
+    };
     let settings = Settings {
+        switching,
         kappa,
         epsilon: opt("epsilon", &s.epsilon)?,
         decay: opt("decay", &s.decay)?,

@@ -166,6 +166,15 @@ struct CertifyArgs {
     /// library's setting (`auto` for a TOML library, `common` for the built-in biped).
     #[arg(long, value_parser = ["auto", "each", "common", "equation"], allow_hyphen_values = true)]
     lyapunov: Option<String>,
+    /// The switching class: `every-stride` (every switching signal, N̄0 = 0 and N̄a = 1, κ for
+    /// the largest δ) or `max-chatter` (the paper's largest N̄0, then N̄a from ε). Default: the
+    /// library's setting (`max-chatter` for a TOML library, `every-stride` for the biped).
+    #[arg(long, value_parser = ["every-stride", "max-chatter"])]
+    switching: Option<String>,
+    /// The common decay λ of every basin search, an exact number such as "1/4". Default: the
+    /// library's setting (1/4 for the built-in biped).
+    #[arg(long)]
+    decay: Option<String>,
 }
 
 #[derive(clap::Args)]
@@ -195,6 +204,14 @@ struct SimulateArgs {
     /// Only this kind of disturbance (default: all, in turn).
     #[arg(long, value_parser = ["random", "constant", "adversarial", "all"])]
     disturbance_kind: Option<String>,
+    /// For a biped certificate: instead of additive disturbances, drive the true maps with
+    /// horizontal pelvis force profiles with |F(t)| ≤ F newtons at every instant (inside the
+    /// certificate when F ≤ its force bound F̄).
+    #[arg(long, value_name = "NEWTONS", value_parser = force_newtons, conflicts_with_all = ["disturbance", "disturbance_kind", "leader"])]
+    force: Option<f64>,
+    /// Only this kind of force profile (default: all, in turn).
+    #[arg(long, requires = "force", value_parser = ["random", "bang-bang", "adversarial", "all"])]
+    force_kind: Option<String>,
     /// Switch at every stride regardless of the dwell-time bound (a negative control).
     #[arg(long)]
     ignore_dwell: bool,
@@ -261,6 +278,17 @@ fn seed_value(s: &str) -> Result<u64, String> {
 }
 
 /// `--disturbance`: a finite number ≥ 0.
+fn force_newtons(s: &str) -> std::result::Result<f64, String> {
+    let f: f64 = s
+        .parse()
+        .map_err(|_| format!("{s:?} is not a number of newtons"))?;
+    if f.is_finite() && f >= 0.0 {
+        Ok(f)
+    } else {
+        Err(format!("the force bound must be finite and ≥ 0 N, got {s}"))
+    }
+}
+
 fn disturbance_factor(s: &str) -> Result<f64, String> {
     match s.trim().parse::<f64>() {
         Ok(f) if f >= 0.0 && f.is_finite() => Ok(f),
@@ -531,11 +559,37 @@ fn certify(args: CertifyArgs) -> Result<()> {
         .lyapunov
         .as_deref()
         .map(|m| safeswitch::library::LyapunovMode::parse(m).expect("clap checked it"));
+    let switching = args
+        .switching
+        .as_deref()
+        .map(|m| safeswitch::library::SwitchingTarget::parse(m).expect("clap checked it"));
+    let decay = args
+        .decay
+        .as_deref()
+        .map(|d| {
+            safeswitch::rational::parse_rational(d)
+                .map_err(|e| anyhow::anyhow!("--decay {d:?}: {e}"))
+                .and_then(|q| {
+                    use num_traits::{One, Signed};
+                    if q.is_positive() && q < num_rational::BigRational::one() {
+                        Ok(q)
+                    } else {
+                        Err(anyhow::anyhow!("--decay {d:?}: λ must be in (0, 1)"))
+                    }
+                })
+        })
+        .transpose()?;
     let (lib, biped_lib) = match &args.library {
         Some(l) => {
             let mut lib = load_library(l)?;
             if let Some(m) = mode {
                 lib.settings.lyapunov = m;
+            }
+            if let Some(t) = switching {
+                lib.settings.switching = t;
+            }
+            if let Some(d) = &decay {
+                lib.settings.decay = Some(d.clone());
             }
             (lib, None)
         }
@@ -545,7 +599,11 @@ fn certify(args: CertifyArgs) -> Result<()> {
                  models/biped3d-gaits.toml); sample cache {}",
                 safeswitch::fit::Cache::default_dir().display()
             );
-            let b = build_biped_library(args.lyapunov.as_deref())?;
+            let b = build_biped_library(
+                args.lyapunov.as_deref(),
+                args.switching.as_deref(),
+                args.decay.as_deref(),
+            )?;
             (b.library.clone(), Some(b))
         }
     };
@@ -659,7 +717,35 @@ fn certify(args: CertifyArgs) -> Result<()> {
             m.residual_bound,
             100.0 * m.residual_share
         );
-        if m.max_integrated_force > 0.0 {
+        println!();
+        println!(
+            "{:<6} {:>14} {:>14} {:>14} {:>16}   force gain (empirical; {} segments per stride)",
+            "gait",
+            "g1 [1/(N·s)]",
+            "worst linear",
+            "at z*, 2K seg",
+            "measured/linear",
+            safeswitch::biped::force::SEGMENTS
+        );
+        for (e, g) in b.evidence.iter().zip(&b.force) {
+            let worst = g.states.iter().map(|s| s.worst_linear).fold(0.0, f64::max);
+            let ratio = g
+                .states
+                .iter()
+                .map(|s| s.measured / (s.bound * g.probe))
+                .fold(0.0, f64::max);
+            println!(
+                "{:<6} {:>14.4e} {:>14.4e} {:>14.4e} {:>16.3}",
+                e.name, g.gain, worst, g.bound_refined, ratio
+            );
+        }
+        if let Some(f) = &k.force {
+            println!(
+                "force class: every horizontal pelvis force with |F(t)| ≤ F̄ = {:.3} N at every instant \
+                 (e + h + g1·F̄ + g2·F̄² ≤ δ checked by the kernel; e, h, g1, g2 empirical)",
+                safeswitch::rational::to_f64(&f.bound)
+            );
+        } else if m.max_integrated_force > 0.0 {
             println!(
                 "constant pelvis force still inside δ: |F|·T ≤ {:.3e} N·s (empirical, constant pushes only: \
                  a force that changes sign within a stride can move z further per N·s)",
@@ -787,7 +873,43 @@ fn simulate(args: SimulateArgs) -> Result<()> {
     } else {
         1.0
     };
-    let factor = args.disturbance.unwrap_or(f_inside);
+    let factor = if args.force.is_some() {
+        0.0
+    } else {
+        args.disturbance.unwrap_or(f_inside)
+    };
+    let mut kind = kind;
+    let force_inside = match args.force {
+        None => true,
+        Some(f) => {
+            if !is_biped {
+                bail!("--force applies to biped certificates only");
+            }
+            let fbar = v
+                .claims
+                .force
+                .as_ref()
+                .map(|b| safeswitch::rational::to_f64(&b.bound));
+            match fbar {
+                Some(fb) => println!(
+                    "force profiles |F(t)| ≤ {f} N on the true maps; the certificate's force bound F̄ = {fb:.3} N"
+                ),
+                None => println!(
+                    "force profiles |F(t)| ≤ {f} N on the true maps; the certificate states no force bound"
+                ),
+            }
+            let model = force_model(&v, &sys, f)?;
+            sys = sys.with_force(model);
+            kind = match args.force_kind.as_deref() {
+                None | Some("all") => None,
+                Some("random") => Some(Disturbance::Force(sim::ForceKind::Random)),
+                Some("bang-bang") => Some(Disturbance::Force(sim::ForceKind::BangBang)),
+                Some("adversarial") => Some(Disturbance::Force(sim::ForceKind::Adversarial)),
+                Some(other) => unreachable!("clap checked --force-kind {other:?}"),
+            };
+            fbar.is_some_and(|fb| f <= fb)
+        }
+    };
     // The true biped maps cost ~5–10 ms a stride: the polynomial defaults (2 million strides)
     // would run for hours, so a biped certificate gets smaller defaults, said so.
     let (default_runs, default_strides) = if is_biped { (200, 20) } else { (10_000, 200) };
@@ -806,8 +928,9 @@ fn simulate(args: SimulateArgs) -> Result<()> {
         disturbance_factor: factor,
         ignore_dwell: args.ignore_dwell,
         disturbance: kind,
+        force_profiles: args.force.is_some(),
     };
-    let inside = !args.ignore_dwell && factor <= f_inside;
+    let inside = !args.ignore_dwell && factor <= f_inside && force_inside;
     println!(
         "simulating {} runs × {} strides{defaults_note}, seed {}, disturbances |d| ≤ {}·δ = {:.3e}{} — {} the certificate",
         runs,
@@ -1149,6 +1272,10 @@ fn leader_experiment(
         run_single.peak_force,
         fell(&fell_single)
     );
+    let fbar = c
+        .force
+        .as_ref()
+        .map(|f| safeswitch::rational::to_f64(&f.bound));
     let mut verdicts = vec![];
     for (label, run, failed) in [
         ("paper's rule", &run_paper, &fell_paper),
@@ -1186,6 +1313,28 @@ fn leader_experiment(
                 .iter()
                 .map(|s| s.impulse_world[0].hypot(s.impulse_world[1]))
                 .fold(0.0, f64::max)
+        );
+        let force = leader::force_verdict(run, fbar);
+        println!(
+            "{:<20} force: {}",
+            "",
+            match &force {
+                leader::ForceVerdict::Certified { peak, bound } => format!(
+                    "every stride's peak |F(t)| ≤ F̄ = {bound:.3} N (largest {peak:.3} N): CERTIFIED \
+                     (given the certificate's empirical fit residual and force gain)"
+                ),
+                leader::ForceVerdict::Observed {
+                    peak,
+                    bound: Some(b),
+                    first_stride,
+                } => format!(
+                    "peak |F(t)| {peak:.3} N exceeds F̄ = {b:.3} N first at stride {}: OBSERVED, not certified",
+                    first_stride.unwrap_or(0)
+                ),
+                leader::ForceVerdict::Observed { peak, .. } => format!(
+                    "peak |F(t)| {peak:.3} N; the certificate states no force bound: OBSERVED, not certified"
+                ),
+            }
         );
         verdicts.push(failed.is_none() && check.admissible && check.inside());
     }
@@ -1243,6 +1392,40 @@ fn leader_experiment(
 
 /// The true stride maps of a biped certificate's primitives (the built-in robot and gaits,
 /// which must be the ones the certificate was made from).
+/// The force profiles of `simulate --force`: each gait's impulse response at its fixed point.
+fn force_model(
+    v: &kernel::verify::Verified,
+    sys: &safeswitch::sim::System,
+    bound: f64,
+) -> Result<safeswitch::sim::ForceModel> {
+    use safeswitch::biped::force::{PROBE_STEP, SEGMENTS, impulse_response};
+    use safeswitch::biped::{Biped, ConstantForce, GaitFile, StepOptions, stride};
+    let biped = Biped::builtin();
+    let (_, gaits) = GaitFile::builtin().gaits(&biped)?;
+    let opts = StepOptions::default();
+    let mut responses = Vec::new();
+    for (name, p) in v.certificate.names.iter().zip(&sys.prims) {
+        let gait = gaits
+            .iter()
+            .find(|g| &g.name == name)
+            .with_context(|| format!("`{}` is not a built-in gait", shown(name)))?;
+        let z = [p.center[0], p.center[1]];
+        let nominal = stride(&biped, &gait.steps, z, &ConstantForce::default(), &opts)
+            .with_context(|| format!("gait {name}: the stride from its fixed point fell"))?;
+        let dt = nominal.duration / SEGMENTS as f64;
+        responses.push(
+            impulse_response(&biped, &gait.steps, z, SEGMENTS, dt, PROBE_STEP, &opts)
+                .map_err(anyhow::Error::msg)
+                .with_context(|| format!("gait {name}: impulse response"))?,
+        );
+    }
+    Ok(safeswitch::sim::ForceModel {
+        bound,
+        segments: SEGMENTS,
+        responses,
+    })
+}
+
 fn biped_truths(
     v: &kernel::verify::Verified,
     full_order: bool,
@@ -1279,11 +1462,23 @@ fn biped_truths(
                     shown(name)
                 )
             })?;
+            // The force class's segments: the nominal stride time over SEGMENTS, as the force
+            // gain was measured.
+            let nominal = safeswitch::biped::stride(
+                &biped,
+                &gait.steps,
+                gait.fixed_point,
+                &safeswitch::biped::ConstantForce::default(),
+                &StepOptions::default(),
+            )
+            .with_context(|| format!("gait {}: the stride from its fixed point fell", gait.name))?;
             Ok(safeswitch::sim::Truth(std::sync::Arc::new(
                 safeswitch::primitive::BipedGait {
                     biped: biped.clone(),
                     gait: gait.clone(),
                     options: options.clone(),
+                    force_segments: safeswitch::biped::force::SEGMENTS,
+                    segment_time: nominal.duration / safeswitch::biped::force::SEGMENTS as f64,
                 },
             )))
         })
@@ -1291,7 +1486,11 @@ fn biped_truths(
 }
 
 /// The built-in biped library: sample (cached), fit, and assemble the primitives.
-fn build_biped_library(lyapunov: Option<&str>) -> Result<safeswitch::biped::library::BipedLibrary> {
+fn build_biped_library(
+    lyapunov: Option<&str>,
+    switching: Option<&str>,
+    decay: Option<&str>,
+) -> Result<safeswitch::biped::library::BipedLibrary> {
     use safeswitch::biped::library::{BipedLibrarySettings, build};
     use safeswitch::biped::{Biped, GaitFile};
     let biped = Biped::builtin();
@@ -1302,6 +1501,12 @@ fn build_biped_library(lyapunov: Option<&str>) -> Result<safeswitch::biped::libr
     let mut settings = BipedLibrarySettings::default();
     if let Some(m) = lyapunov {
         settings.lyapunov = m.to_string();
+    }
+    if let Some(m) = switching {
+        settings.switching = m.to_string();
+    }
+    if let Some(d) = decay {
+        settings.decay = Some(d.to_string());
     }
     let lib = build(&biped, &file, &gaits, &settings, Some(&cache)).map_err(anyhow::Error::msg)?;
     let hits = lib.evidence.iter().filter(|e| e.samples_from_cache).count();

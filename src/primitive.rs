@@ -3,6 +3,7 @@
 //! A polynomial primitive of a library, a sampled fit and the biped's true restricted
 //! Poincaré map are all just implementations; the simulator and the sampler only see this.
 
+use crate::biped::force::SegmentForce;
 use crate::biped::{Biped, ConstantForce, Fell, Gait, StepOptions, stride};
 use std::sync::Arc;
 
@@ -54,12 +55,17 @@ impl Primitive for crate::sim::SimPrimitive {
 }
 
 /// A gait of the biped as a primitive: `z = (q̇1, q̇2)` at the pre-impact instant, `w` a
-/// constant horizontal force `(F_x, F_y)` (N, world frame) on the pelvis over the stride.
+/// horizontal force on the pelvis (N, world frame): a constant one (`w = (F_x, F_y)`), or, when
+/// `force_segments = K > 1`, a piecewise-constant profile `w = (F_x,0, F_y,0, …)` on `K`
+/// segments of `segment_time` seconds (the last to the end of the stride; see
+/// [`crate::biped::force::SegmentForce`]).
 #[derive(Clone, Debug)]
 pub struct BipedGait {
     pub biped: Arc<Biped>,
     pub gait: Gait,
     pub options: StepOptions,
+    pub force_segments: usize,
+    pub segment_time: f64,
 }
 
 impl Primitive for BipedGait {
@@ -70,27 +76,43 @@ impl Primitive for BipedGait {
         2
     }
     fn input_dim(&self) -> usize {
-        2
+        2 * self.force_segments.max(1)
     }
     fn fixed_point(&self) -> Vec<f64> {
         self.gait.fixed_point.to_vec()
     }
     fn step(&self, z: &[f64], w: &[f64], out: &mut [f64]) -> Result<(), StepFailure> {
-        if z.len() != 2 || w.len() != 2 || out.len() != 2 {
-            return Err(StepFailure::Input(
-                "the biped's z and force are 2-vectors".into(),
-            ));
+        let k = self.force_segments.max(1);
+        if z.len() != 2 || out.len() != 2 || (w.len() != 2 && w.len() != 2 * k) {
+            return Err(StepFailure::Input(format!(
+                "the biped's z is a 2-vector and its force a 2-vector or a {k}-segment profile"
+            )));
         }
         if !w.iter().all(|x| x.is_finite()) {
             return Err(StepFailure::Input("the force is not finite".into()));
         }
-        let r = stride(
-            &self.biped,
-            &self.gait.steps,
-            [z[0], z[1]],
-            &ConstantForce([w[0], w[1]]),
-            &self.options,
-        )?;
+        let r = if w.len() == 2 {
+            stride(
+                &self.biped,
+                &self.gait.steps,
+                [z[0], z[1]],
+                &ConstantForce([w[0], w[1]]),
+                &self.options,
+            )?
+        } else {
+            let f = SegmentForce::new(
+                self.segment_time,
+                w.chunks(2).map(|c| [c[0], c[1]]).collect(),
+            )
+            .map_err(StepFailure::Input)?;
+            stride(
+                &self.biped,
+                &self.gait.steps,
+                [z[0], z[1]],
+                &f,
+                &self.options,
+            )?
+        };
         out.copy_from_slice(&r.z);
         Ok(())
     }

@@ -108,8 +108,14 @@ fn the_fits_stay_within_their_residual_bound_at_fresh_points() {
 #[test]
 fn the_library_certifies_and_the_cache_reproduces_it() {
     let (biped, file, lib) = built();
-    let c = safeswitch::certify::certify_library(&lib.library).expect("certifies");
-    assert!(c.claims.n0 >= 1, "N̄0 = {}", c.claims.n0);
+    let c = lib.certify().expect("certifies");
+    // every switching signal: N̄0 = 0, N̄a = 1 (ADT with N̄a ≤ 1 admits them all)
+    assert_eq!(
+        (c.claims.n0, c.claims.na_num, c.claims.na_den),
+        (0, 1, 1),
+        "the every-stride target"
+    );
+    assert!(c.claims.force.is_some(), "the force class is stated");
     let body = lib.body(&c);
     assert!(
         body["evidence"]["note"]
@@ -181,7 +187,7 @@ fn the_reference_biped_certificate_verifies_and_is_reproduced() {
     assert_eq!(v.claims.names, ["G0", "G1", "G2"]);
     assert!(v.info.model["kind"].as_str().unwrap().contains("biped"));
     let (_, _, lib) = built();
-    let c = safeswitch::certify::certify_library(&lib.library).unwrap();
+    let c = lib.certify().unwrap();
     let body = lib.body(&c);
     let fresh = canonical_json(&body).unwrap();
     let doc: serde_json::Value = serde_json::from_slice(&env).unwrap();
@@ -225,7 +231,7 @@ fn the_region_growth_is_logged_monotone_and_confines_the_basins() {
         "{last:?}"
     );
     let kept = lib.certified.as_ref().expect("the build certifies");
-    let again = safeswitch::certify::certify_library(&lib.library).unwrap();
+    let again = lib.certify().unwrap();
     assert_eq!(
         kept.claims, again.claims,
         "the kept certification is not reproducible"

@@ -236,7 +236,8 @@ fn lyapunov_modes_on_the_demo() {
     let eq = with(LyapunovMode::Equation).expect("equation certifies");
     assert_eq!((eq.claims.na_num, eq.claims.na_den), (3, 4));
     let d_eq = to_f64(&eq.claims.delta);
-    assert!((d_eq - 2.0345e-4).abs() < 1e-7, "δ(equation) = {d_eq}");
+    // (2.0345e-4 before s_p used min(r*, c_p) instead of c_p)
+    assert!((d_eq - 2.7892e-4).abs() < 1e-7, "δ(equation) = {d_eq}");
     match with(LyapunovMode::Each) {
         Err(e) => assert!(e.to_string().contains("no κ"), "{e}"),
         Ok(c) => panic!("each-shape basins nested after all: {:?}", c.claims),

@@ -165,7 +165,7 @@ fn certify_then_verify_the_demo_library() {
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(o.status.success(), "{stdout}");
     assert!(
-        stdout.contains("VERIFIED") && stdout.contains("average dwell time"),
+        stdout.contains("VERIFIED") && stdout.contains("every switching signal"),
         "{stdout}"
     );
     assert!(!stdout.contains("no --pubkey"), "{stdout}");

@@ -389,5 +389,5 @@ fn negative_sqrt_bound_names_the_obligation_s_p_nonnegative() {
     assert!(!e.contains('√'), "{e}");
     // a positive but too small s_p names the square-root obligation instead
     let e = check(&|b| scale(&mut b["disturbance"]["sqrt_bound"][1], 1, 2));
-    assert!(e.contains("s_p² ≥ λ·c_p·L_p"), "{e}");
+    assert!(e.contains("s_p² ≥ λ·min(r*, c_p)·L_p"), "{e}");
 }

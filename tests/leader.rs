@@ -374,3 +374,51 @@ fn the_dwell_gate_keeps_the_signal_admissible() {
         f.len()
     );
 }
+
+/// The reference certificate's force bound F̄ (N), read through the kernel.
+fn certified_force_bound() -> f64 {
+    use safeswitch_kernel::envelope::parse_public_key;
+    let env = std::fs::read("certificates/biped3d.json").unwrap();
+    let key =
+        parse_public_key(&std::fs::read_to_string("certificates/biped3d.pub").unwrap()).unwrap();
+    let v = safeswitch_kernel::verify::verify_envelope(
+        &env,
+        &key,
+        &safeswitch_kernel::Limits::default(),
+    )
+    .unwrap();
+    safeswitch::rational::to_f64(&v.claims.force.expect("a force class").bound)
+}
+
+#[test]
+fn the_supervisor_runs_at_the_default_gains_are_certified_by_the_force_class() {
+    let fbar = certified_force_bound();
+    let (_, switching) = straight_runs();
+    let verdict = force_verdict(switching, Some(fbar));
+    assert!(verdict.certified(), "straight: {verdict:?} (F̄ = {fbar} N)");
+    let s = setup();
+    let mut sc = Scenario::new(
+        LeaderPath::Curve {
+            speed: s.speed,
+            radius: 8.0,
+            turn_left: true,
+        },
+        &s.gaits,
+        20,
+    );
+    sc.policy = Policy::PAPER;
+    sc.gains = Gains { k: 0.3, n: 0.3 };
+    let curve = run(&s.biped, &s.gaits, &sc).expect("the curve is followed");
+    let verdict = force_verdict(&curve, Some(fbar));
+    assert!(verdict.certified(), "curve: {verdict:?} (F̄ = {fbar} N)");
+    // the verdict can fail: a bound below the run's peak is "observed", naming the stride
+    let low = 0.5 * curve.peak_force;
+    match force_verdict(&curve, Some(low)) {
+        ForceVerdict::Observed {
+            first_stride: Some(k),
+            ..
+        } => assert!(curve.strides[k].peak_force > low),
+        other => panic!("expected observed, got {other:?}"),
+    }
+    assert!(!force_verdict(&curve, None).certified());
+}

@@ -117,6 +117,7 @@ fn ten_thousand_runs_on_the_demo_have_no_escape() {
         disturbance_factor: 1.0,
         ignore_dwell: false,
         disturbance: None,
+        force_profiles: false,
     };
     let r = batch(sys, &s, None);
     assert_eq!(r.runs, 10_000);
@@ -137,6 +138,7 @@ fn batches_are_deterministic() {
         disturbance_factor: 1.0,
         ignore_dwell: false,
         disturbance: None,
+        force_profiles: false,
     };
     assert_eq!(batch(sys, &s, None), batch(sys, &s, None));
 }
@@ -155,6 +157,7 @@ fn negative_control_fast_switching_escapes() {
         disturbance_factor: 0.0,
         ignore_dwell: true,
         disturbance: None,
+        force_profiles: false,
     };
     let r = batch(&sys, &fast, None);
     assert!(
@@ -180,6 +183,7 @@ fn negative_control_large_adversarial_disturbance_escapes() {
         disturbance_factor: 5000.0,
         ignore_dwell: false,
         disturbance: Some(Disturbance::Adversarial),
+        force_profiles: false,
     };
     let r = batch(sys, &s, None);
     assert!(

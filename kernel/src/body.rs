@@ -8,7 +8,7 @@
 use crate::limits::Limits;
 use crate::poly::Poly;
 use crate::sos::{BasinCertificate, Gram};
-use crate::switching::{Disturbance, PairBound, SwitchingCertificate};
+use crate::switching::{Disturbance, ForceBudget, PairBound, SwitchingCertificate};
 use num_bigint::BigInt;
 use num_integer::Integer;
 use num_rational::BigRational;
@@ -445,8 +445,31 @@ pub fn read_body(
     let di = r.object(
         r.field(top, "body", "disturbance")?,
         "disturbance",
-        &["delta", "lambda_max", "sqrt_bound"],
+        &["delta", "lambda_max", "sqrt_bound", "force"],
     )?;
+    let force = match di.get("force") {
+        None => None,
+        Some(f) => {
+            let fo = r.object(
+                f,
+                "disturbance.force",
+                &["residual", "shift", "gain", "gain2", "bound"],
+            )?;
+            let q = |k: &str| {
+                r.rational(
+                    r.field(fo, "disturbance.force", k)?,
+                    &format!("disturbance.force.{k}"),
+                )
+            };
+            Some(ForceBudget {
+                residual: q("residual")?,
+                shift: q("shift")?,
+                gain: q("gain")?,
+                gain2: q("gain2")?,
+                bound: q("bound")?,
+            })
+        }
+    };
     let cert = SwitchingCertificate {
         names,
         primitives,
@@ -473,6 +496,7 @@ pub fn read_body(
                 "disturbance.sqrt_bound",
                 np,
             )?,
+            force,
         },
     };
     let info = BodyInfo {

@@ -36,5 +36,5 @@ pub use sos::{
     check_map_limits, check_sos,
 };
 pub use switching::{
-    Disturbance, PairBound, SwitchingCertificate, VerifiedClaims, check_switching,
+    Disturbance, ForceBudget, PairBound, SwitchingCertificate, VerifiedClaims, check_switching,
 };

@@ -32,12 +32,32 @@ pub struct PairBound {
 }
 
 /// The external-disturbance margin: rational upper bounds `L_p ≥ λ_max(P_p)` and
-/// `s_p ≥ √(λ c_p L_p)`, and the claimed δ.
+/// `s_p ≥ √(λ min(r*, c_p) L_p)`, the claimed δ, and optionally the force budget that spends it.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Disturbance {
     pub delta: Q,
     pub lambda_max: Vec<Q>,
     pub sqrt_bound: Vec<Q>,
+    pub force: Option<ForceBudget>,
+}
+
+/// How δ is spent on a physical force class (`proofs/force-budget.md`): the model maps'
+/// stated fit residual `e`, fixed-point shift `h`, and force gain `β(F̄) = g1·F̄ + g2·F̄²` for
+/// horizontal pelvis forces with `|F(t)| ≤ F̄` newtons. The kernel checks only the arithmetic
+/// `e + h + g1·F̄ + g2·F̄² ≤ δ` (all ≥ 0); `e`, `g1`, `g2` are measured (empirical), and the
+/// certificate's `evidence` says how.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ForceBudget {
+    /// `e`, the largest fit residual bound over the primitives (state units).
+    pub residual: Q,
+    /// `h`, the largest fixed-point shift of the fits.
+    pub shift: Q,
+    /// `g1`, state change per newton of the force bound.
+    pub gain: Q,
+    /// `g2`, the second-order remainder per newton².
+    pub gain2: Q,
+    /// `F̄`, newtons.
+    pub bound: Q,
 }
 
 /// Everything a certificate claims, as exact objects.
@@ -81,6 +101,7 @@ pub struct VerifiedClaims {
     pub na_num: u32,
     pub na_den: u32,
     pub delta: Q,
+    pub force: Option<ForceBudget>,
 }
 
 fn range(context: &str, what: String) -> KernelError {
@@ -341,9 +362,7 @@ pub fn check_switching(
     }
 
     // 8. N̄0 and δ: μ^N̄0 [ω + (ε/λ) ᾱ(δ)/(1 − ε)] ≤ r*, with ᾱ from checked upper bounds.
-    if cert.n0 == 0 {
-        return Err(range("N̄0", "the chatter bound must be at least 1".into()));
-    }
+    // N̄0 = 0 is allowed (with N̄a ≤ 1 it admits every switching signal).
     check_power_size("N̄0", &cert.mu, cert.n0, limits)?;
     let d = &cert.disturbance;
     if d.lambda_max.len() != np || d.sqrt_bound.len() != np {
@@ -382,17 +401,25 @@ pub fn check_switching(
             context: format!("L·I − P of primitive {name}"),
             error,
         })?;
-        // s ≥ 0 and s² ≥ λ c_p L ⇒ s ≥ √(λ c_p L).
+        // s ≥ 0 and s² ≥ λ·min(r*, c_p)·L ⇒ s ≥ √(λ V_p L) wherever the proof applies the
+        // one-step bound (V_p = W ≤ r* there; proofs/dwell-time.md).
         if s.is_negative() {
             return Err(range(
                 &ctx,
                 format!("s_p = {s} is negative: the obligation s_p ≥ 0 fails"),
             ));
         }
-        if s * s < lambda * &levels[k] * l {
+        let reach_level = if cert.r_star < levels[k] {
+            &cert.r_star
+        } else {
+            &levels[k]
+        };
+        if s * s < lambda * reach_level * l {
             return Err(range(
                 &ctx,
-                format!("s_p = {s}: the obligation s_p² ≥ λ·c_p·L_p (s_p ≥ √(λ·c_p·L_p)) fails"),
+                format!(
+                    "s_p = {s}: the obligation s_p² ≥ λ·min(r*, c_p)·L_p (s_p ≥ √(λ·min(r*, c_p)·L_p)) fails"
+                ),
             ));
         }
         let a = BigRational::from_integer(BigInt::from(2)) * s * &d.delta + l * &d.delta * &d.delta;
@@ -417,6 +444,33 @@ pub fn check_switching(
         return Err(range("N̄0 and δ", what));
     }
 
+    // 9. The force budget, if stated: e + h + g1·F̄ + g2·F̄² ≤ δ (proofs/force-budget.md).
+    if let Some(f) = &d.force {
+        let ctx = "force budget";
+        for (name, x) in [
+            ("residual e", &f.residual),
+            ("shift h", &f.shift),
+            ("gain g1", &f.gain),
+            ("gain g2", &f.gain2),
+            ("force bound F̄", &f.bound),
+        ] {
+            limits.check_rational(ctx, x)?;
+            if x.is_negative() {
+                return Err(range(ctx, format!("{name} = {x} is negative")));
+            }
+        }
+        let spent = &f.residual + &f.shift + &f.gain * &f.bound + &f.gain2 * &f.bound * &f.bound;
+        if spent > d.delta {
+            return Err(range(
+                ctx,
+                format!(
+                    "e + h + g1·F̄ + g2·F̄² = {spent} exceeds δ = {} (F̄ = {} N)",
+                    d.delta, f.bound
+                ),
+            ));
+        }
+    }
+
     Ok(VerifiedClaims {
         names: cert.names.clone(),
         levels,
@@ -430,5 +484,6 @@ pub fn check_switching(
         na_num: cert.na_num,
         na_den: cert.na_den,
         delta: d.delta.clone(),
+        force: d.force.clone(),
     })
 }

@@ -59,17 +59,43 @@ impl VerifiedClaims {
     /// The verified claim in words.
     pub fn statement(&self) -> String {
         let names = self.names.join(", ");
+        let class = if self.na_num <= self.na_den {
+            // N(i, k) ≤ k − i always (one switch per stride at most), so N̄a ≤ 1 admits all.
+            format!(
+                "every switching signal — a switch at every stride included (ADT(N̄0, N̄a) with N̄0 = {}, N̄a = {}/{} ≤ 1 admits them all) —",
+                self.n0, self.na_num, self.na_den
+            )
+        } else {
+            format!(
+                "every switching signal with chatter bound N0 ≤ {} and average dwell time Na ≥ {}/{} strides,",
+                self.n0, self.na_num, self.na_den
+            )
+        };
         let mut s = format!(
             "For the primitives {names} — the model maps ρ_p in the certificate — with V_p(z) = (z − z*_p)ᵀP_p(z − z*_p)\n\
              and basins B_p = {{V_p ≤ c_p}}:\n\
-             every switching signal with chatter bound N0 ≤ {} and average dwell time Na ≥ {}/{} strides,\n\
+             {class}\n\
              started anywhere in ∩_p {{V_p ≤ ω}} with ω = {}, keeps the state inside ∩_p int B_p forever",
-            self.n0, self.na_num, self.na_den, self.omega
+            self.omega
         );
         if self.delta > num_rational::BigRational::from_integer(0.into()) {
             s.push_str(&format!(
                 ",\neven under disturbances z⁺ = ρ_σ(z) + d with Euclidean norm |d| ≤ δ = {}",
                 self.delta
+            ));
+        }
+        if let Some(f) = &self.force {
+            s.push_str(&format!(
+                ";\nwith the stated fit residual e = {}, fixed-point shift h = {} and force gain\n\
+                 β(F̄) = {}·F̄ + {}·F̄² (measured, not checked: see `evidence`), that covers the true\n\
+                 maps under every horizontal pelvis force with |F(t)| ≤ F̄ = {} N ≈ {:.3} N at every\n\
+                 instant (e + h + β(F̄) ≤ δ, checked exactly)",
+                f.residual,
+                f.shift,
+                f.gain,
+                f.gain2,
+                f.bound,
+                ratio_f64(&f.bound)
             ));
         }
         s.push_str(&format!(
@@ -87,4 +113,10 @@ impl VerifiedClaims {
         ));
         s
     }
+}
+
+/// A display approximation of a rational (never used in a decision).
+fn ratio_f64(q: &num_rational::BigRational) -> f64 {
+    use num_traits::ToPrimitive;
+    q.to_f64().unwrap_or(f64::NAN)
 }

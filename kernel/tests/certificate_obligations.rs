@@ -205,7 +205,11 @@ fn epsilon_and_the_average_dwell_time() {
 #[test]
 fn the_chatter_bound_and_the_disturbance_bounds() {
     let b = demo();
-    refused(&set(&b, "/n0", Value::from(0)), "range", "N̄0");
+    // N̄0 = 0 is a valid chatter bound (proofs/dwell-time.md: nothing needs N̄0 ≥ 1); one more
+    // than the demo's N̄0 = 2 breaks μ^N̄0·(ω + …) ≤ r*
+    accepted(&set(&b, "/n0", Value::from(0)));
+    let n0 = b["n0"].as_u64().unwrap();
+    refused(&set(&b, "/n0", Value::from(n0 + 1)), "range", "N̄0");
     refused(
         &set(&b, "/disturbance/delta", text(&ratio(-1, 1000))),
         "range",

@@ -18,7 +18,10 @@ fn accepts_the_reference_certificate() {
         "{out}{}",
         String::from_utf8_lossy(&o.stderr)
     );
-    assert!(out.starts_with("VERIFIED") && out.contains("N0 ≤"), "{out}");
+    assert!(
+        out.starts_with("VERIFIED") && out.contains("every switching signal"),
+        "{out}"
+    );
 }
 
 #[test]

@@ -1162,3 +1162,45 @@ pub fn signals_svg(rows: &[(&str, &LeaderRun)], title: &str) -> String {
     s.push_str("</svg>\n");
     s
 }
+
+/// Whether a leader run is covered by a certificate's force class.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ForceVerdict {
+    /// Every stride's peak |F(t)| is within the force bound F̄ (the certificate's claim covers
+    /// the run, given its empirical fit residual and force gain).
+    Certified { peak: f64, bound: f64 },
+    /// Some stride's peak force exceeds F̄ (or the certificate states none): the run is only
+    /// observed; `first_stride` is the first stride over.
+    Observed {
+        peak: f64,
+        bound: Option<f64>,
+        first_stride: Option<usize>,
+    },
+}
+
+impl ForceVerdict {
+    pub fn certified(&self) -> bool {
+        matches!(self, ForceVerdict::Certified { .. })
+    }
+}
+
+/// Each stride's peak force (the largest |F| at the integrator's accepted steps and their
+/// midpoints) against the certificate's force bound.
+pub fn force_verdict(run: &LeaderRun, bound: Option<f64>) -> ForceVerdict {
+    let peak = run.strides.iter().map(|s| s.peak_force).fold(0.0, f64::max);
+    match bound {
+        Some(b) => match run.strides.iter().position(|s| s.peak_force > b) {
+            None => ForceVerdict::Certified { peak, bound: b },
+            Some(k) => ForceVerdict::Observed {
+                peak,
+                bound: Some(b),
+                first_stride: Some(k),
+            },
+        },
+        None => ForceVerdict::Observed {
+            peak,
+            bound: None,
+            first_stride: None,
+        },
+    }
+}

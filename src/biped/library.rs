@@ -12,6 +12,7 @@
 //! certificate while that stays below δ.
 
 use super::dynamics::ConstantForce;
+use super::force::ForceGain;
 use super::gait::{Gait, GaitFile};
 use super::model::{BUILTIN_URDF, Biped};
 use super::stride::{StepOptions, stride};
@@ -38,6 +39,9 @@ pub struct BipedLibrarySettings {
     pub coefficient_bits: u32,
     /// Force magnitude of the sensitivity probe, N.
     pub force_probe: f64,
+    /// The force of the profile runs that measure the force gain's remainder; the largest
+    /// force bound F̄ the certificate may state, N.
+    pub force_bound_probe: f64,
     /// Common decay λ of the basin search ("auto" — halfway between each V's linear rate and
     /// 1 — when None). The default 1/2: the event-controlled gaits contract at 0.2 per stride
     /// (V at 0.04), and the basins are limited by the sampled regions, not by the SoS, so a
@@ -61,6 +65,9 @@ pub struct BipedLibrarySettings {
     pub max_residual_share: f64,
     /// How the gaits' Lyapunov matrices are chosen ("each", "common", "equation", "auto").
     pub lyapunov: String,
+    /// The switching class ("every-stride": every signal, N̄0 = 0, N̄a = 1, κ for the largest
+    /// δ; "max-chatter": the paper's largest N̄0).
+    pub switching: String,
 }
 
 impl Default for BipedLibrarySettings {
@@ -72,14 +79,16 @@ impl Default for BipedLibrarySettings {
             max_degree: 5,
             coefficient_bits: 40,
             force_probe: 5.0,
-            decay: Some("1/2".into()),
+            force_bound_probe: 2.0,
+            decay: Some("1/10".into()),
             kappa: "max-margin".into(),
-            epsilon: Some("19/20".into()),
+            epsilon: None,
             rtol: 1e-11,
             growth: 1.1,
             growth_steps: 8,
             max_residual_share: 0.5,
             lyapunov: "common".into(),
+            switching: "every-stride".into(),
         }
     }
 }
@@ -107,8 +116,11 @@ pub struct BipedLibrary {
     /// The region growth, step by step (the last entry says what stopped it).
     pub growth: Vec<GrowthStep>,
     /// The certification of `library` made while growing (the same as
-    /// [`crate::certify::certify_library`] gives: it is deterministic).
+    /// [`crate::certify::certify_library`] gives: it is deterministic), with the force budget
+    /// attached to its disturbance section.
     pub certified: Option<crate::certify::Certified>,
+    /// The measured force gains, one per gait (empirical).
+    pub force: Vec<ForceGain>,
 }
 
 fn sha256_hex(parts: &[&[u8]]) -> String {
@@ -121,9 +133,20 @@ fn sha256_hex(parts: &[&[u8]]) -> String {
     h.finalize().iter().map(|b| format!("{b:02x}")).collect()
 }
 
-/// The certificate's model hash: SHA-256 over the URDF, the gait file and the settings.
+/// The certificate's model hash: SHA-256 over the URDF, the gait file and the settings that
+/// define the true stride maps and their sampling — not the certification settings (Lyapunov
+/// mode, switching target, decay, κ, ε), which leave the true maps and the samples alone (so
+/// the sample cache serves them all, and `simulate` knows the true maps of any of them).
 pub fn model_hash(gait_file: &GaitFile, settings: &BipedLibrarySettings) -> String {
-    let settings_json = serde_json::to_string(settings).expect("settings serialise");
+    let sampling = BipedLibrarySettings {
+        lyapunov: String::new(),
+        switching: String::new(),
+        decay: None,
+        kappa: String::new(),
+        epsilon: None,
+        ..settings.clone()
+    };
+    let settings_json = serde_json::to_string(&sampling).expect("settings serialise");
     sha256_hex(&[
         BUILTIN_URDF.as_bytes(),
         gait_file.to_toml().as_bytes(),
@@ -132,16 +155,10 @@ pub fn model_hash(gait_file: &GaitFile, settings: &BipedLibrarySettings) -> Stri
 }
 
 /// Whether `hash` is the model hash of the built-in robot and `gait_file` under the default
-/// settings with any Lyapunov mode (the one setting `certify --lyapunov` changes; it does not
-/// touch the stride maps, so the true maps of such a certificate are the built-in ones).
+/// sampling settings (any certification settings: see [`model_hash`]), so that the true maps
+/// of such a certificate are the built-in ones.
 pub fn is_builtin_model(gait_file: &GaitFile, hash: &str) -> bool {
-    crate::library::LyapunovMode::ALL.iter().any(|m| {
-        let settings = BipedLibrarySettings {
-            lyapunov: m.name().into(),
-            ..BipedLibrarySettings::default()
-        };
-        model_hash(gait_file, &settings) == hash
-    })
+    model_hash(gait_file, &BipedLibrarySettings::default()) == hash
 }
 
 /// What is fixed for a gait whatever region is sampled: its fixed point and force response.
@@ -382,6 +399,7 @@ pub fn build(
             settings: settings.clone(),
             growth: Vec::new(),
             certified: None,
+            force: Vec::new(),
         })
     };
     let boxes: Vec<Region> = setups
@@ -492,7 +510,158 @@ pub fn build(
         }
     }
     best.growth = growth;
+    attach_force_budget(biped, &setups, &mut best, settings, &opts)?;
     Ok(best)
+}
+
+/// Points on the boundary `{V_p = c_p}` of a certified basin (and its centre first).
+fn basin_states(b: &crate::basin::Basin, count: usize) -> Vec<[f64; 2]> {
+    let c = &b.certificate;
+    let z = [to_f64(&c.fixed_point[0]), to_f64(&c.fixed_point[1])];
+    let p = [
+        [to_f64(&c.lyapunov[0][0]), to_f64(&c.lyapunov[0][1])],
+        [to_f64(&c.lyapunov[1][0]), to_f64(&c.lyapunov[1][1])],
+    ];
+    let level = to_f64(&c.level);
+    let mut out = vec![z];
+    for k in 0..count {
+        let a = std::f64::consts::TAU * k as f64 / count as f64;
+        let d = [a.cos(), a.sin()];
+        let v = p[0][0] * d[0] * d[0] + 2.0 * p[0][1] * d[0] * d[1] + p[1][1] * d[1] * d[1];
+        let r = (level / v).sqrt();
+        out.push([z[0] + r * d[0], z[1] + r * d[1]]);
+    }
+    out
+}
+
+/// A short rational a little above a non-negative float (within 2·10⁻⁶ relative).
+fn rational_above(x: f64) -> BigRational {
+    let x = crate::rational::exact_from_f64(x.max(0.0))
+        .unwrap_or_else(|| BigRational::from_integer(0.into()));
+    let lo = &x * BigRational::new(BigInt::from(1_000_001), BigInt::from(1_000_000));
+    let hi = &x * BigRational::new(BigInt::from(1_000_002), BigInt::from(1_000_000));
+    crate::rational::simplest_in_interval(&lo, &hi)
+}
+
+/// Measures each gait's force gain on its certified basin, spends what the fit residual
+/// leaves of δ on a force bound F̄ (N, at most the probe), and attaches the budget to the
+/// certificate (the kernel re-checks `e + h + g1·F̄ + g2·F̄² ≤ δ`).
+fn attach_force_budget(
+    biped: &Biped,
+    setups: &[GaitSetup],
+    lib: &mut BipedLibrary,
+    settings: &BipedLibrarySettings,
+    opts: &StepOptions,
+) -> Result<(), String> {
+    let Some(certified) = lib.certified.as_mut() else {
+        return Ok(());
+    };
+    eprintln!(
+        "measuring the force gains (impulse responses on {} segments per stride, profiles at {} N) …",
+        super::force::SEGMENTS,
+        settings.force_bound_probe
+    );
+    let mut gains = Vec::with_capacity(setups.len());
+    for (g, b) in setups.iter().zip(&certified.basins) {
+        let states = basin_states(b, 8);
+        let gain = super::force::force_gain(
+            biped,
+            &g.gait.steps,
+            &states,
+            g.stride_time,
+            settings.force_bound_probe,
+            opts,
+        )
+        .map_err(|e| format!("gait {}: force gain: {e}", g.gait.name))?;
+        gains.push(gain);
+    }
+    let delta = certified.certificate.disturbance.delta.clone();
+    lib.force = gains;
+    let budget = lib.force_budget(&delta);
+    let certified = lib.certified.as_mut().expect("checked above");
+    certified.certificate.disturbance.force = budget;
+    certified.claims = safeswitch_kernel::check_switching(
+        &certified.certificate,
+        &safeswitch_kernel::Limits::default(),
+    )
+    .map_err(|e| format!("the kernel refused the force budget (a producer bug): {e}"))?;
+    Ok(())
+}
+
+impl BipedLibrary {
+    /// The force budget for margin `delta`: e, h and the gains rounded up to short rationals,
+    /// F̄ the largest whole millinewton (at most the probe) with e + h + g1·F̄ + g2·F̄² ≤ δ;
+    /// `None` when the fit residual leaves nothing (or no gains were measured).
+    pub fn force_budget(&self, delta: &BigRational) -> Option<safeswitch_kernel::ForceBudget> {
+        if self.force.is_empty() {
+            return None;
+        }
+        let e = self
+            .evidence
+            .iter()
+            .map(|e| e.fit.residual_bound)
+            .fold(0.0, f64::max);
+        let h = self
+            .evidence
+            .iter()
+            .map(|e| e.fixed_point_shift)
+            .fold(0.0, f64::max);
+        let g1 = self.force.iter().map(|g| g.gain).fold(0.0, f64::max);
+        let g2 = self.force.iter().map(|g| g.gain2).fold(0.0, f64::max);
+        let probe = self
+            .force
+            .iter()
+            .map(|g| g.probe)
+            .fold(f64::INFINITY, f64::min);
+        let (eq, hq, g1q, g2q) = (
+            rational_above(e),
+            rational_above(h),
+            rational_above(g1),
+            rational_above(g2),
+        );
+        let left = delta - &eq - &hq;
+        use num_traits::Signed;
+        if !left.is_positive() || g1 <= 0.0 {
+            return None;
+        }
+        let (lf, a, b2) = (to_f64(&left), to_f64(&g1q), to_f64(&g2q));
+        let fbar = if b2 > 0.0 {
+            (-a + (a * a + 4.0 * b2 * lf).sqrt()) / (2.0 * b2)
+        } else {
+            lf / a
+        }
+        .min(probe);
+        // F̄ in whole millinewtons, rounded down until the exact budget holds.
+        let mut milli = (fbar * 1000.0).floor() as i64;
+        while milli > 0 {
+            let f = BigRational::new(BigInt::from(milli), BigInt::from(1000));
+            let spent = &eq + &hq + &g1q * &f + &g2q * &f * &f;
+            if &spent <= delta {
+                return Some(safeswitch_kernel::ForceBudget {
+                    residual: eq,
+                    shift: hq,
+                    gain: g1q,
+                    gain2: g2q,
+                    bound: f,
+                });
+            }
+            milli -= 1;
+        }
+        None
+    }
+
+    /// [`crate::certify::certify_library`] of this library with the force budget of its
+    /// measured gains attached (the kernel re-checks it): what `build` keeps in `certified`.
+    pub fn certify(&self) -> Result<crate::certify::Certified, String> {
+        let mut c = crate::certify::certify_library(&self.library).map_err(|e| e.to_string())?;
+        c.certificate.disturbance.force = self.force_budget(&c.certificate.disturbance.delta);
+        c.claims = safeswitch_kernel::check_switching(
+            &c.certificate,
+            &safeswitch_kernel::Limits::default(),
+        )
+        .map_err(|e| format!("the kernel refused the force budget (a producer bug): {e}"))?;
+        Ok(c)
+    }
 }
 
 fn region_area(r: &Region) -> f64 {
@@ -531,6 +700,8 @@ fn library_settings(settings: &BipedLibrarySettings) -> Result<Settings, String>
         None => None,
     };
     Ok(Settings {
+        switching: crate::library::SwitchingTarget::parse(&settings.switching)
+            .ok_or_else(|| format!("switching: unknown target {:?}", settings.switching))?,
         kappa: match settings.kappa.as_str() {
             "auto" => Kappa::Auto,
             "max-margin" => Kappa::MaxMargin,
@@ -598,13 +769,32 @@ impl BipedLibrary {
             &self.library,
             certified,
             "fitted restricted Poincaré maps of the built-in 3D biped",
-            self.evidence_json(to_f64(&certified.claims.delta)),
+            self.evidence_json(
+                to_f64(&certified.claims.delta),
+                certified.claims.force.as_ref(),
+            ),
         )
     }
 
     /// The certificate's `evidence` section (empirical; the kernel does not check it).
-    pub fn evidence_json(&self, delta: f64) -> serde_json::Value {
+    pub fn evidence_json(
+        &self,
+        delta: f64,
+        force: Option<&safeswitch_kernel::ForceBudget>,
+    ) -> serde_json::Value {
         let m = self.margins(delta);
+        let force_class = match force {
+            Some(f) => serde_json::json!({
+                "claim": "horizontal forces at the pelvis point with |F(t)| ≤ F̄ newtons at every instant of every stride, any profile",
+                "bound_newtons": to_f64(&f.bound),
+                "chain": "e + h + g1·F̄ + g2·F̄² ≤ δ: the arithmetic is checked by the kernel (disturbance.force); e (fit residual bound), h (fixed-point shift), g1 and g2 (force gain) are EMPIRICAL",
+                "gains": self.force,
+            }),
+            None => serde_json::json!({
+                "claim": "none: the fit residual leaves nothing of δ for a force",
+                "gains": self.force,
+            }),
+        };
         serde_json::json!({
             "note": "EMPIRICAL. The kernel certifies the fitted polynomial maps exactly; how well they stand for the true stride maps of the biped is evidence from sampling, not proof.",
             "method": "restricted Poincaré maps over one stride (zero dynamics, DOPRI5 with bracketed impact events) sampled on a Chebyshev–Lobatto grid around each fixed point; least-squares polynomial fits, degree chosen by held-out error; e_p = max sample residual + residual Lipschitz estimate × covering radius; S_p = max over 8 directions of |ρ(z*, F) − ρ(z*, 0)| / (|F|·T)",
@@ -612,7 +802,10 @@ impl BipedLibrary {
             "gaits": self.evidence,
             "margins": m,
             "region_growth": self.growth,
-            "reading": if m.max_integrated_force > 0.0 {
+            "force_class": force_class,
+            "reading": if let Some(f) = force {
+                format!("the fit residual uses {:.1}% of δ; the rest covers every horizontal pelvis force with |F(t)| ≤ {:.3} N at every instant (given the empirical e_p and force gain: see force_class)", 100.0 * m.residual_share, to_f64(&f.bound))
+            } else if m.max_integrated_force > 0.0 {
                 format!("the fit residual uses {:.1}% of δ; a constant pelvis force with |F|·T up to {:.3e} N·s keeps the true maps inside the certificate (empirically, and for constant forces only: S_p is measured with constant pushes, and a force that changes sign within a stride can move z further per N·s)", 100.0 * m.residual_share, m.max_integrated_force)
             } else {
                 format!("the fit residual bound is {:.2}× δ: the certificate covers the fitted maps, and the true maps only as far as the residual evidence is pessimistic", m.residual_share)

@@ -12,6 +12,7 @@ pub mod constraints;
 pub mod design;
 pub mod dynamics;
 pub mod event;
+pub mod force;
 pub mod gait;
 pub mod leader;
 pub mod library;

@@ -109,6 +109,7 @@ pub fn body_with(lib: &Library, c: &Certified, kind: &str, evidence: Value) -> V
             "rel_tol_ppm": ((lib.settings.rel_tol * 1e6).round() as i64).to_string(),
             "na_denominator": lib.settings.na_denominator,
             "lyapunov": lib.settings.lyapunov.name(),
+            "switching": lib.settings.switching.name(),
         },
         "state_dimension": cert.primitives[0].fixed_point.len(),
         "primitives": primitives,
@@ -120,11 +121,25 @@ pub fn body_with(lib: &Library, c: &Certified, kind: &str, evidence: Value) -> V
         "n0": cert.n0,
         "epsilon": q(&cert.epsilon),
         "na": {"num": cert.na_num, "den": cert.na_den},
-        "disturbance": {
-            "delta": q(&cert.disturbance.delta),
-            "lambda_max": qs(&cert.disturbance.lambda_max),
-            "sqrt_bound": qs(&cert.disturbance.sqrt_bound),
-        },
+        "disturbance": disturbance(&cert.disturbance),
         "evidence": stringify_floats(evidence),
     })
+}
+
+fn disturbance(d: &safeswitch_kernel::Disturbance) -> Value {
+    let mut v = json!({
+        "delta": q(&d.delta),
+        "lambda_max": qs(&d.lambda_max),
+        "sqrt_bound": qs(&d.sqrt_bound),
+    });
+    if let Some(f) = &d.force {
+        v["force"] = json!({
+            "residual": q(&f.residual),
+            "shift": q(&f.shift),
+            "gain": q(&f.gain),
+            "gain2": q(&f.gain2),
+            "bound": q(&f.bound),
+        });
+    }
+    v
 }

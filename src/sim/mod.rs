@@ -98,8 +98,8 @@ impl SimPrimitive {
     /// certificate's polynomial.
     pub fn step(&self, z: &[f64], out: &mut [f64]) {
         if let Some(Truth(t)) = &self.truth {
-            let zero = [0.0f64; 12];
-            if t.step(z, &zero[..t.input_dim().min(12)], out).is_err() {
+            let zero = [0.0f64; 2];
+            if t.step(z, &zero[..t.input_dim().min(2)], out).is_err() {
                 out.fill(f64::NAN);
             }
             return;
@@ -142,6 +142,80 @@ pub struct System {
     pub bound: f64,
     /// μ^N̄0 ω, the radius of the shaded set of the figure.
     pub reach: f64,
+    /// Force profiles on the true maps (biped certificates): `Disturbance::Force` runs use it.
+    pub force: Option<ForceModel>,
+}
+
+/// Horizontal pelvis force profiles for runs on true maps whose input `w` is a profile of
+/// `segments` 2-vectors (the biped's [`crate::primitive::BipedGait`]).
+#[derive(Clone, Debug)]
+pub struct ForceModel {
+    /// |F(t)| ≤ this at every instant, N.
+    pub bound: f64,
+    pub segments: usize,
+    /// Each primitive's impulse response at its fixed point (for adversarial profiles).
+    pub responses: Vec<crate::biped::force::ImpulseResponse>,
+}
+
+/// How a stride's force profile is drawn (|F_j| ≤ F̄ on every segment).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ForceKind {
+    /// Each segment uniform in the disk of radius F̄.
+    Random,
+    /// One random direction per stride, a random sign per segment, full magnitude F̄.
+    BangBang,
+    /// The bang-bang profile that pushes the predicted next state furthest along the gradient
+    /// of the next primitive's V (against the impulse response at the gait's fixed point).
+    Adversarial,
+}
+
+impl ForceModel {
+    fn profile(
+        &self,
+        kind: ForceKind,
+        sys: &System,
+        sigma: usize,
+        new_sigma: usize,
+        z: &[f64],
+        rng: &mut Rng,
+        w: &mut Vec<f64>,
+    ) {
+        w.clear();
+        let f = self.bound;
+        match kind {
+            ForceKind::Random => {
+                for _ in 0..self.segments {
+                    let a = std::f64::consts::TAU * rng.uniform();
+                    let r = f * rng.uniform().sqrt();
+                    w.extend([r * a.cos(), r * a.sin()]);
+                }
+            }
+            ForceKind::BangBang => {
+                let a = std::f64::consts::TAU * rng.uniform();
+                let d = [a.cos(), a.sin()];
+                for _ in 0..self.segments {
+                    let sgn = if rng.uniform() < 0.5 { -1.0 } else { 1.0 };
+                    w.extend([sgn * f * d[0], sgn * f * d[1]]);
+                }
+            }
+            ForceKind::Adversarial => {
+                let mut pred = vec![0.0; sys.n];
+                sys.prims[sigma].step_polynomial(z, &mut pred);
+                let mut grad = vec![0.0; sys.n];
+                sys.prims[new_sigma].grad(&pred, &mut grad);
+                let g = grad.iter().map(|x| x * x).sum::<f64>().sqrt();
+                let u = if g > 0.0 && sys.n == 2 {
+                    [grad[0] / g, grad[1] / g]
+                } else {
+                    let a = std::f64::consts::TAU * rng.uniform();
+                    [a.cos(), a.sin()]
+                };
+                for v in self.responses[sigma].worst_profile(u, f) {
+                    w.extend(v);
+                }
+            }
+        }
+    }
 }
 
 impl System {
@@ -184,7 +258,14 @@ impl System {
             delta: to_f64(&claims.delta),
             bound: to_f64(&bound),
             reach: to_f64(&reach),
+            force: None,
         }
+    }
+
+    /// Force profiles for the runs (the primitives must have true maps taking profiles).
+    pub fn with_force(mut self, force: ForceModel) -> Self {
+        self.force = Some(force);
+        self
     }
 
     /// Run the primitives on their true maps (matched by position).
@@ -265,6 +346,9 @@ pub enum Disturbance {
     /// Greedy: each stride the `d` (norm F·δ) that maximises the next `V_σ`, along the gradient
     /// of V_σ and refined over a few directions.
     Adversarial,
+    /// No additive `d`: a horizontal force profile drives the true map (needs
+    /// [`System::with_force`] and true maps; otherwise no disturbance).
+    Force(ForceKind),
 }
 
 /// How the switching signal is drawn.
@@ -355,11 +439,20 @@ pub fn run(
     if let Some(t) = trace.as_deref_mut() {
         t.push((signal[0], z.clone()));
     }
+    let mut profile = Vec::new();
     for (k, w) in signal.windows(2).enumerate() {
         let (sigma, new_sigma) = (w[0], w[1]);
-        sys.prims[sigma].step(&z, &mut next);
+        match (disturbance, &sys.force, &sys.prims[sigma].truth) {
+            (Disturbance::Force(kind), Some(fm), Some(Truth(t))) => {
+                fm.profile(kind, sys, sigma, new_sigma, &z, rng, &mut profile);
+                if t.step(&z, &profile, &mut next).is_err() {
+                    next.fill(f64::NAN);
+                }
+            }
+            _ => sys.prims[sigma].step(&z, &mut next),
+        }
         match disturbance {
-            Disturbance::None => {}
+            Disturbance::None | Disturbance::Force(_) => {}
             Disturbance::Random => {
                 rng.fill_unit_vector(&mut dir);
                 let r = amplitude * rng.uniform().powf(1.0 / n as f64);
@@ -424,6 +517,9 @@ pub struct BatchSettings {
     pub ignore_dwell: bool,
     /// Only one kind of disturbance instead of cycling through all of them.
     pub disturbance: Option<Disturbance>,
+    /// Cycle through force profiles (random, bang-bang, adversarial) instead of additive
+    /// disturbances (needs [`System::with_force`]).
+    pub force_profiles: bool,
 }
 
 /// Aggregate statistics of a batch.
@@ -474,6 +570,11 @@ fn plan(i: usize, rng: &mut Rng, s: &BatchSettings) -> (Switching, Disturbance) 
     let disturbance = s
         .disturbance
         .unwrap_or(match (s.disturbance_factor > 0.0, i % 3) {
+            _ if s.force_profiles => Disturbance::Force(match i % 3 {
+                0 => ForceKind::Random,
+                1 => ForceKind::BangBang,
+                _ => ForceKind::Adversarial,
+            }),
             (false, _) => Disturbance::None,
             (true, 0) => Disturbance::Random,
             (true, 1) => Disturbance::Constant,
