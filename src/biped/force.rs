@@ -293,7 +293,7 @@ pub fn force_gain(
     opts: &StepOptions,
 ) -> Result<ForceGain, String> {
     let dt = stride_time / SEGMENTS as f64;
-    let mut rng = Rng::new(0x5afe_f0_ce);
+    let mut rng = Rng::new(0x5afe_f0ce);
     let mut at = Vec::with_capacity(states.len());
     let mut refined = (0.0, 0.0);
     for (s, &z) in states.iter().enumerate() {

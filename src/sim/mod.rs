@@ -174,8 +174,7 @@ impl ForceModel {
         &self,
         kind: ForceKind,
         sys: &System,
-        sigma: usize,
-        new_sigma: usize,
+        (sigma, new_sigma): (usize, usize),
         z: &[f64],
         rng: &mut Rng,
         w: &mut Vec<f64>,
@@ -444,7 +443,7 @@ pub fn run(
         let (sigma, new_sigma) = (w[0], w[1]);
         match (disturbance, &sys.force, &sys.prims[sigma].truth) {
             (Disturbance::Force(kind), Some(fm), Some(Truth(t))) => {
-                fm.profile(kind, sys, sigma, new_sigma, &z, rng, &mut profile);
+                fm.profile(kind, sys, (sigma, new_sigma), &z, rng, &mut profile);
                 if t.step(&z, &profile, &mut next).is_err() {
                     next.fill(f64::NAN);
                 }
