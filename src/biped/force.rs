@@ -21,6 +21,7 @@ use super::dynamics::ExternalForce;
 use super::model::Biped;
 use super::stride::GaitSteps;
 use super::stride::{StepOptions, stride};
+use crate::fit::{Cache, sample_cached};
 use crate::sim::rng::Rng;
 use nalgebra::Vector3;
 use rayon::prelude::*;
@@ -173,6 +174,54 @@ pub fn stride_under(
         .map_err(|e| e.to_string())
 }
 
+/// Where force experiments are cached: the sample cache and a prefix naming the true map
+/// (model hash and gait), to which the state, segment length and profiles are added.
+#[derive(Clone, Copy)]
+pub struct ExperimentCache<'a> {
+    pub cache: &'a Cache,
+    pub prefix: &'a str,
+}
+
+/// One stride from `z` under each profile (in parallel, through the sample cache when given:
+/// the experiment index stands in the sample's point).
+pub fn run_profiles(
+    biped: &Biped,
+    steps: &GaitSteps,
+    z: [f64; 2],
+    dt: f64,
+    profiles: &[Vec<[f64; 2]>],
+    opts: &StepOptions,
+    cache: Option<ExperimentCache<'_>>,
+) -> Vec<Result<[f64; 2], String>> {
+    let points: Vec<[f64; 2]> = (0..profiles.len()).map(|k| [k as f64, 0.0]).collect();
+    let map =
+        |p: [f64; 2]| stride_under(biped, steps, z, dt, profiles[p[0] as usize].clone(), opts);
+    match cache {
+        None => points.par_iter().map(|&p| map(p)).collect(),
+        Some(c) => {
+            let mut bits: Vec<u8> = Vec::with_capacity(16 * profiles.len() * SEGMENTS + 32);
+            for x in [z[0], z[1], dt] {
+                bits.extend(x.to_bits().to_le_bytes());
+            }
+            for v in profiles {
+                bits.extend((v.len() as u64).to_le_bytes());
+                for f in v {
+                    bits.extend(f[0].to_bits().to_le_bytes());
+                    bits.extend(f[1].to_bits().to_le_bytes());
+                }
+            }
+            let key = Cache::key(&[
+                b"safeswitch force experiments v1",
+                c.prefix.as_bytes(),
+                &bits,
+            ]);
+            let (samples, _) =
+                sample_cached(&map, &points, Some(c.cache), &key, "force experiments");
+            samples.into_iter().map(|s| s.value).collect()
+        }
+    }
+}
+
 /// The impulse response at `z` with `segments` segments of `dt` (central differences of
 /// ±`h` newtons on one segment and one axis at a time; 4·segments strides, in parallel).
 pub fn impulse_response(
@@ -184,15 +233,30 @@ pub fn impulse_response(
     h: f64,
     opts: &StepOptions,
 ) -> Result<ImpulseResponse, String> {
-    let runs: Vec<Result<[f64; 2], String>> = (0..segments * 4)
-        .into_par_iter()
+    impulse_response_cached(biped, steps, z, segments, dt, h, opts, None)
+}
+
+/// [`impulse_response`] through the sample cache.
+#[allow(clippy::too_many_arguments)]
+pub fn impulse_response_cached(
+    biped: &Biped,
+    steps: &GaitSteps,
+    z: [f64; 2],
+    segments: usize,
+    dt: f64,
+    h: f64,
+    opts: &StepOptions,
+    cache: Option<ExperimentCache<'_>>,
+) -> Result<ImpulseResponse, String> {
+    let profiles: Vec<Vec<[f64; 2]>> = (0..segments * 4)
         .map(|k| {
             let (j, axis, sign) = (k / 4, (k / 2) % 2, if k % 2 == 0 { 1.0 } else { -1.0 });
             let mut values = vec![[0.0; 2]; segments];
             values[j][axis] = sign * h;
-            stride_under(biped, steps, z, dt, values, opts)
+            values
         })
         .collect();
+    let runs = run_profiles(biped, steps, z, dt, &profiles, opts, cache);
     let mut blocks = vec![[[0.0; 2]; 2]; segments];
     for j in 0..segments {
         for axis in 0..2 {
@@ -283,7 +347,8 @@ fn probe_profiles(g: &ImpulseResponse, probe: f64, rng: &mut Rng) -> Vec<(String
     out
 }
 
-/// Measures `g1`, `g2` over `states` (the fixed point first) for one gait.
+/// Measures `g1`, `g2` over `states` (the fixed point first) for one gait (every stride
+/// through the sample cache when given).
 pub fn force_gain(
     biped: &Biped,
     steps: &GaitSteps,
@@ -291,6 +356,7 @@ pub fn force_gain(
     stride_time: f64,
     probe: f64,
     opts: &StepOptions,
+    cache: Option<ExperimentCache<'_>>,
 ) -> Result<ForceGain, String> {
     let dt = stride_time / SEGMENTS as f64;
     let mut rng = Rng::new(0x5afe_f0ce);
@@ -299,20 +365,28 @@ pub fn force_gain(
     for (s, &z) in states.iter().enumerate() {
         let free = stride_under(biped, steps, z, dt, vec![[0.0; 2]], opts)
             .map_err(|e| format!("the unforced stride from z = {z:?} fell: {e}"))?;
-        let g = impulse_response(biped, steps, z, SEGMENTS, dt, PROBE_STEP, opts)?;
+        let g = impulse_response_cached(biped, steps, z, SEGMENTS, dt, PROBE_STEP, opts, cache)?;
         if s == 0 {
-            let fine = impulse_response(biped, steps, z, 2 * SEGMENTS, dt / 2.0, PROBE_STEP, opts)?;
+            let fine = impulse_response_cached(
+                biped,
+                steps,
+                z,
+                2 * SEGMENTS,
+                dt / 2.0,
+                PROBE_STEP,
+                opts,
+                cache,
+            )?;
             refined = (g.bound(), fine.bound());
         }
         let bound = g.bound();
         let profiles = probe_profiles(&g, probe, &mut rng);
-        let shifts: Vec<Result<f64, String>> = profiles
-            .par_iter()
-            .map(|(_, v)| {
-                stride_under(biped, steps, z, dt, v.clone(), opts)
-                    .map(|r| (r[0] - free[0]).hypot(r[1] - free[1]))
-            })
-            .collect();
+        let values: Vec<Vec<[f64; 2]>> = profiles.iter().map(|(_, v)| v.clone()).collect();
+        let shifts: Vec<Result<f64, String>> =
+            run_profiles(biped, steps, z, dt, &values, opts, cache)
+                .into_iter()
+                .map(|r| r.map(|r| (r[0] - free[0]).hypot(r[1] - free[1])))
+                .collect();
         let mut measured = (0.0, String::new());
         for ((name, _), d) in profiles.iter().zip(shifts) {
             let d = d.map_err(|e| format!("the stride from z = {z:?} under {name} fell: {e}"))?;

@@ -510,7 +510,15 @@ pub fn build(
         }
     }
     best.growth = growth;
-    attach_force_budget(biped, &setups, &mut best, settings, &opts)?;
+    attach_force_budget(
+        biped,
+        &setups,
+        &mut best,
+        settings,
+        &opts,
+        &model_hash,
+        cache,
+    )?;
     Ok(best)
 }
 
@@ -552,6 +560,8 @@ fn attach_force_budget(
     lib: &mut BipedLibrary,
     settings: &BipedLibrarySettings,
     opts: &StepOptions,
+    model_hash: &str,
+    cache: Option<&Cache>,
 ) -> Result<(), String> {
     let Some(certified) = lib.certified.as_mut() else {
         return Ok(());
@@ -564,6 +574,7 @@ fn attach_force_budget(
     let mut gains = Vec::with_capacity(setups.len());
     for (g, b) in setups.iter().zip(&certified.basins) {
         let states = basin_states(b, 8);
+        let prefix = format!("{model_hash} {}", g.gait.name);
         let gain = super::force::force_gain(
             biped,
             &g.gait.steps,
@@ -571,6 +582,10 @@ fn attach_force_budget(
             g.stride_time,
             settings.force_bound_probe,
             opts,
+            cache.map(|cache| super::force::ExperimentCache {
+                cache,
+                prefix: &prefix,
+            }),
         )
         .map_err(|e| format!("gait {}: force gain: {e}", g.gait.name))?;
         gains.push(gain);
