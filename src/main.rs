@@ -931,13 +931,19 @@ fn simulate(args: SimulateArgs) -> Result<()> {
         force_profiles: args.force.is_some(),
     };
     let inside = !args.ignore_dwell && factor <= f_inside && force_inside;
+    let what = match args.force {
+        Some(f) => format!("force profiles |F(t)| ≤ {f} N"),
+        None => format!(
+            "disturbances |d| ≤ {}·δ = {:.3e}",
+            factor,
+            factor * sys.delta
+        ),
+    };
     println!(
-        "simulating {} runs × {} strides{defaults_note}, seed {}, disturbances |d| ≤ {}·δ = {:.3e}{} — {} the certificate",
+        "simulating {} runs × {} strides{defaults_note}, seed {}, {what}{} — {} the certificate",
         runs,
         strides,
         args.seed,
-        factor,
-        factor * sys.delta,
         if args.ignore_dwell {
             ", switching at every stride (dwell time ignored)"
         } else {
@@ -1092,7 +1098,19 @@ fn seconds_per_stride(sys: &safeswitch::sim::System) -> f64 {
     let mut k = 0usize;
     while k < 3 * sys.prims.len() || (k < 100_000 && t.elapsed().as_secs_f64() < 0.002) {
         let p = &sys.prims[k % sys.prims.len()];
-        p.step(&p.center, &mut out);
+        match (&sys.force, &p.truth) {
+            // a force profile switches 32 times a stride: time it as it will run
+            (Some(f), Some(safeswitch::sim::Truth(tr))) => {
+                let w: Vec<f64> = (0..f.segments)
+                    .flat_map(|j| {
+                        let s = if j % 2 == 0 { f.bound } else { -f.bound };
+                        [s, 0.0]
+                    })
+                    .collect();
+                let _ = tr.step(&p.center, &w, &mut out);
+            }
+            _ => p.step(&p.center, &mut out),
+        }
         k += 1;
     }
     t.elapsed().as_secs_f64() / k as f64
