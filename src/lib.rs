@@ -16,5 +16,6 @@ pub mod poly;
 pub mod primitive;
 pub mod rational;
 pub mod rbd;
+pub mod sampled;
 pub mod sim;
 pub mod sos;

@@ -476,40 +476,19 @@ pub fn fixed_point(
     tol: f64,
     opts: &StepOptions,
 ) -> Result<FixedPoint, String> {
-    let mut z = z0;
-    for it in 0..30 {
-        let f = rho(biped, gait, z, opts).map_err(|e| format!("at z = {z:?}: {e}"))?;
-        let r = [f[0] - z[0], f[1] - z[1]];
-        let res = r[0].hypot(r[1]);
-        let j = jacobian(biped, gait, z, 1e-6, opts).map_err(|e| e.to_string())?;
-        if res < tol {
-            let mut detail = opts.clone();
-            detail.detail = true;
-            let stride = stride(biped, gait, z, &ConstantForce::default(), &detail)
-                .map_err(|e| e.to_string())?;
-            return Ok(FixedPoint {
-                z,
-                residual: res,
-                spectral_radius: spectral_radius(&j),
-                jacobian: j,
-                iterations: it,
-                stride,
-            });
-        }
-        // (J − I) Δ = −r
-        let a = [[j[0][0] - 1.0, j[0][1]], [j[1][0], j[1][1] - 1.0]];
-        let det = a[0][0] * a[1][1] - a[0][1] * a[1][0];
-        if det.abs() < 1e-14 {
-            return Err("J − I is singular: no isolated fixed point".into());
-        }
-        let dz = [
-            -(a[1][1] * r[0] - a[0][1] * r[1]) / det,
-            -(-a[1][0] * r[0] + a[0][0] * r[1]) / det,
-        ];
-        // damp large steps
-        let n = dz[0].hypot(dz[1]);
-        let scale = if n > 0.5 { 0.5 / n } else { 1.0 };
-        z = [z[0] + scale * dz[0], z[1] + scale * dz[1]];
-    }
-    Err(format!("Newton did not converge from {z0:?}"))
+    // the shared Newton of every sampled library (the same arithmetic as `jacobian` here)
+    let map = |z: [f64; 2]| rho(biped, gait, z, opts).map_err(|e| e.to_string());
+    let n = crate::sampled::newton_fixed_point(&map, z0, tol, 1e-6)?;
+    let mut detail = opts.clone();
+    detail.detail = true;
+    let stride =
+        stride(biped, gait, n.z, &ConstantForce::default(), &detail).map_err(|e| e.to_string())?;
+    Ok(FixedPoint {
+        z: n.z,
+        residual: n.residual,
+        spectral_radius: spectral_radius(&n.jacobian),
+        jacobian: n.jacobian,
+        iterations: n.iterations,
+        stride,
+    })
 }

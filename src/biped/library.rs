@@ -16,10 +16,10 @@ use super::force::ForceGain;
 use super::gait::{Gait, GaitFile};
 use super::model::{BUILTIN_URDF, Biped};
 use super::stride::{StepOptions, stride};
-use crate::fit::{Cache, Design, FitReport, Region, design_points, fit_select, sample_cached};
-use crate::library::{Kappa, Library, Primitive, Settings, from_deviation};
-use crate::poly::{Monomial, Polynomial};
-use crate::rational::{round_to_denominator, simplest_within, to_f64};
+use crate::fit::{Cache, FitReport, Region};
+use crate::library::{Library, Settings};
+use crate::rational::to_f64;
+use crate::sampled::{CertifyChoices, SampledPrimitive, Samples, SamplingSettings, Source};
 use num_bigint::BigInt;
 use num_rational::BigRational;
 use serde::Serialize;
@@ -89,6 +89,33 @@ impl Default for BipedLibrarySettings {
             max_residual_share: 0.5,
             lyapunov: "common".into(),
             switching: "every-stride".into(),
+        }
+    }
+}
+
+impl BipedLibrarySettings {
+    /// The sampling, fit and growth part (for [`crate::sampled::grow`]).
+    pub fn sampling(&self) -> SamplingSettings {
+        SamplingSettings {
+            half_width: self.half_width,
+            per_axis: self.per_axis,
+            min_degree: self.min_degree,
+            max_degree: self.max_degree,
+            coefficient_bits: self.coefficient_bits,
+            growth: self.growth,
+            growth_steps: self.growth_steps,
+            max_residual_share: self.max_residual_share,
+        }
+    }
+
+    /// The certification choices.
+    pub fn choices(&self) -> CertifyChoices<'_> {
+        CertifyChoices {
+            decay: self.decay.as_deref(),
+            kappa: &self.kappa,
+            epsilon: self.epsilon.as_deref(),
+            lyapunov: &self.lyapunov,
+            switching: &self.switching,
         }
     }
 }
@@ -187,11 +214,7 @@ fn setup<'g>(
         ));
     }
     // A short rational fixed point within 1e-12 of the float one.
-    let zq: Vec<BigRational> =
-        fp.z.iter()
-            .map(|&x| simplest_within(x, 1e-12).ok_or("non-finite fixed point"))
-            .collect::<Result<_, _>>()?;
-    let zc = [to_f64(&zq[0]), to_f64(&zq[1])];
+    let (zq, zc) = crate::sampled::exact_fixed_point(fp.z)?;
     // Force sensitivity at z*: the stride-integrated force is |F|·T.
     let free = stride(biped, &gait.steps, fp.z, &ConstantForce::default(), opts)
         .map_err(|e| format!("gait {}: {e}", gait.name))?;
@@ -221,143 +244,15 @@ fn setup<'g>(
     })
 }
 
-/// Why a region could not be used for a gait.
-enum RegionFailure {
-    /// Some samples fell: the true map is not defined on the whole region.
-    Fell {
-        gait: String,
-        fell: usize,
-        of: usize,
-    },
-    Other(String),
-}
-
-/// Samples one gait's map on `region`, fits it, and shifts the fit to the exact fixed point.
-fn fit_gait(
-    biped: &Biped,
-    g: &GaitSetup,
-    region: Region,
-    settings: &BipedLibrarySettings,
-    opts: &StepOptions,
-    model_hash: &str,
-    cache: Option<&Cache>,
-) -> Result<(Primitive, GaitEvidence), RegionFailure> {
-    let gait = g.gait;
-    let design = if region.ellipse.is_some() {
-        Design::ChebyshevDisk {
-            per_axis: settings.per_axis,
-        }
-    } else {
-        Design::Chebyshev {
-            per_axis: settings.per_axis,
-        }
-    };
-    let points = design_points(&region, &design);
-    let map = |z: [f64; 2]| -> Result<[f64; 2], String> {
-        super::gait::rho(biped, &gait.steps, z, opts).map_err(|e| e.to_string())
-    };
-    let region_json = serde_json::to_string(&region).expect("a region serialises");
-    let key = Cache::key(&[
-        b"safeswitch biped stride samples v2",
-        model_hash.as_bytes(),
-        gait.name.as_bytes(),
-        region_json.as_bytes(),
-    ]);
-    let (samples, hit) = sample_cached(
-        &map,
-        &points,
-        cache,
-        &key,
-        &format!("sampling ρ_{}", gait.name),
-    );
-    let fell = samples.iter().filter(|s| s.fell()).count();
-    if fell > 0 {
-        // A basin inside the region could contain states from which the robot falls; the
-        // fit knows nothing there. Refuse rather than certify around them.
-        return Err(RegionFailure::Fell {
-            gait: gait.name.clone(),
-            fell,
-            of: samples.len(),
-        });
-    }
-    let (fit, report) = fit_select(&samples, &region, settings.min_degree..=settings.max_degree)
-        .map_err(|e| RegionFailure::Other(format!("gait {}: {e}", gait.name)))?;
-    if std::env::var_os("SAFESWITCH_DEBUG_BASINS").is_some() {
-        eprintln!(
-            "fit {}: degree {}, max residual {:.3e}, held-out {:.3e}, candidates {:?}",
-            gait.name,
-            report.degree,
-            report.max_residual,
-            report.heldout_max_residual,
-            report.candidates
-        );
-    }
-    // Deviation coordinates about the rational z*: f(x) = ρ̂(z* + x) − z*, constant term
-    // dropped so that f(0) = 0 exactly.
-    let den = BigInt::from(1u64) << settings.coefficient_bits as usize;
-    let mut shift = 0.0f64;
-    let mut dev = Vec::new();
-    for (comp, &zc_comp) in g.zc.iter().enumerate() {
-        let mut terms = Vec::new();
-        for (k, &(i, j)) in fit.monomials.iter().enumerate() {
-            let c = fit.coeffs[comp][k];
-            if i == 0 && j == 0 {
-                shift = shift.hypot(c - zc_comp);
-                continue;
-            }
-            let cq = round_to_denominator(c, &den)
-                .ok_or_else(|| RegionFailure::Other("non-finite fit coefficient".into()))?;
-            terms.push((Monomial::new(vec![i, j]), cq));
-        }
-        dev.push(Polynomial::from_terms(2, terms));
-    }
-    let (within_box, within_ellipse) = match region.ellipse {
-        None => (Some(region.half_width.to_vec()), None),
-        Some(r) => (None, Some(r.iter().map(|row| row.to_vec()).collect())),
-    };
-    Ok((
-        Primitive {
-            name: gait.name.clone(),
-            map: from_deviation(&dev, &g.zq),
-            fixed_point: g.zq.clone(),
-            decay: None,
-            lyapunov: None,
-            within_box,
-            within_ellipse,
-        },
-        GaitEvidence {
-            name: gait.name.clone(),
-            fixed_point_float: g.fixed_point_float,
-            region,
-            fit: report,
-            fixed_point_shift: shift,
-            force_sensitivity: g.force_sensitivity,
-            stride_time: g.stride_time,
-            samples_from_cache: hit,
-        },
-    ))
-}
-
-/// One step of the region growth, for the evidence: the regions tried and what happened.
-#[derive(Clone, Debug, Serialize)]
-pub struct GrowthStep {
-    /// Areas of the sampled regions, one per gait.
-    pub region_areas: Vec<f64>,
-    /// Areas of the certified basins (when certified).
-    pub basin_areas: Vec<f64>,
-    /// δ of the certificate (when certified).
-    pub delta: Option<f64>,
-    /// max_p (e_p + shift) / δ (when certified).
-    pub residual_share: Option<f64>,
-    /// "accepted", or why the growth stopped here.
-    pub outcome: String,
-}
+pub use crate::sampled::GrowthStep;
 
 /// Build the library from the robot and its gaits: sample each gait on the box
 /// `settings.half_width`, fit, certify; then grow (see [`BipedLibrarySettings::growth`]):
 /// sample on the ellipses of the certified basins, then on ellipses `growth`× them, refit,
 /// recertify, and keep the new regions while no sample falls, the fit residual stays within
-/// `max_residual_share` of δ, and the margin it leaves, δ − max_p(e_p + shift), grows. The certification of the returned library is kept in `certified`.
+/// `max_residual_share` of δ, and the margin it leaves, δ − max_p(e_p + shift), grows
+/// ([`crate::sampled::grow`], shared with every sampled library). The certification of the
+/// returned library is kept in `certified`.
 pub fn build(
     biped: &Biped,
     gait_file: &GaitFile,
@@ -365,153 +260,87 @@ pub fn build(
     settings: &BipedLibrarySettings,
     cache: Option<&Cache>,
 ) -> Result<BipedLibrary, String> {
-    let opts = StepOptions {
-        ode: crate::ode::Options {
-            rtol: settings.rtol,
-            atol: settings.rtol * 0.1,
-            ..crate::ode::Options::default()
-        },
-        ..StepOptions::default()
-    };
+    let opts = step_options(settings);
     let model_hash = model_hash(gait_file, settings);
     let setups: Vec<GaitSetup> = gaits
         .iter()
         .map(|g| setup(biped, g, settings, &opts))
         .collect::<Result<_, _>>()?;
     let library_settings = library_settings(settings)?;
-    let assemble = |regions: &[Region]| -> Result<BipedLibrary, RegionFailure> {
-        let mut primitives = Vec::new();
-        let mut evidence = Vec::new();
-        for (g, region) in setups.iter().zip(regions) {
-            let (p, e) = fit_gait(biped, g, *region, settings, &opts, &model_hash, cache)?;
-            primitives.push(p);
-            evidence.push(e);
-        }
-        Ok(BipedLibrary {
-            library: Library {
-                name: "biped3d: three gaits of the built-in 3D biped (fitted restricted Poincaré maps)"
-                    .into(),
-                settings: library_settings.clone(),
-                primitives,
-                sha256: model_hash.clone(),
-            },
-            evidence,
-            settings: settings.clone(),
-            growth: Vec::new(),
-            certified: None,
-            force: Vec::new(),
-        })
-    };
-    let boxes: Vec<Region> = setups
+    let maps: Vec<_> = setups
         .iter()
-        .map(|g| Region::new(g.zc, settings.half_width))
+        .map(|g| {
+            let steps = &g.gait.steps;
+            let opts = &opts;
+            move |z: [f64; 2]| -> Result<[f64; 2], String> {
+                super::gait::rho(biped, steps, z, opts).map_err(|e| e.to_string())
+            }
+        })
         .collect();
-    let mut best = assemble(&boxes).map_err(|e| match e {
-        RegionFailure::Fell { gait, fell, of } => format!(
-            "gait {gait}: {fell} of {of} samples fell inside the sampled box (half-widths {:?}); shrink it",
-            settings.half_width
-        ),
-        RegionFailure::Other(m) => m,
-    })?;
-    eprintln!("certifying the sampled box (basins by SoS, switching bounds) …");
-    let certified = crate::certify::certify_library(&best.library).map_err(|e| e.to_string())?;
-    let mut growth = vec![growth_step(
-        &best,
-        &certified,
-        "accepted (the initial box)".into(),
-    )];
-    best.certified = Some(certified);
-    for step in 0..settings.growth_steps {
-        let current = best.certified.as_ref().expect("certified");
-        // the first step only reshapes (the ellipse of the basins), later ones grow
-        let factor = if step == 0 { 1.0 } else { settings.growth };
-        let regions: Vec<Region> = setups
-            .iter()
-            .zip(&current.basins)
-            .map(|(g, b)| {
-                let p = &b.certificate.lyapunov;
-                let k = 1.0 / (to_f64(&b.certificate.level) * factor * factor);
-                let r01 = to_f64(&p[0][1]) * k;
-                Region::ellipse(
-                    g.zc,
-                    [[to_f64(&p[0][0]) * k, r01], [r01, to_f64(&p[1][1]) * k]],
-                )
-                .expect("a certified P is positive definite")
-            })
-            .collect();
-        eprintln!(
-            "region growth step {}: sampling and certifying on ellipses {factor}× the certified basins …",
-            step + 1
-        );
-        let areas: Vec<f64> = regions.iter().map(region_area).collect();
-        let stop = |outcome: String| GrowthStep {
-            region_areas: areas.clone(),
-            basin_areas: Vec::new(),
-            delta: None,
-            residual_share: None,
-            outcome,
-        };
-        let candidate = match assemble(&regions) {
-            Ok(c) => c,
-            Err(RegionFailure::Fell { gait, fell, of }) => {
-                growth.push(stop(format!(
-                    "stopped: falls ({fell} of {of} samples of {gait} fell)"
-                )));
-                break;
-            }
-            Err(RegionFailure::Other(m)) => {
-                growth.push(stop(format!("stopped: fit failed ({m})")));
-                break;
-            }
-        };
-        let certified = match crate::certify::certify_library(&candidate.library) {
-            Ok(c) => c,
-            Err(e) => {
-                growth.push(stop(format!("stopped: certification failed ({e})")));
-                break;
-            }
-        };
-        let m = candidate.margins(to_f64(&certified.claims.delta));
-        let old = best.margins(to_f64(&current.claims.delta));
-        let filled = certified
-            .basins
-            .iter()
-            .all(|b| b.float_upper_level.is_none());
-        let verdict = if m.residual_share > settings.max_residual_share {
-            Some(format!(
-                "stopped: fit residual {:.0}% of δ (limit {:.0}%)",
-                100.0 * m.residual_share,
-                100.0 * settings.max_residual_share
-            ))
-        } else if m.delta - m.residual_bound <= old.delta - old.residual_bound {
-            Some(format!(
-                "stopped: δ − e_p = {:.3e} no larger than {:.3e} ({})",
-                m.delta - m.residual_bound,
-                old.delta - old.residual_bound,
-                if filled {
-                    "the basins fill the regions: the fit residual grows faster than δ"
-                } else {
-                    "the SoS program limits the basins inside the regions"
-                }
-            ))
-        } else {
-            None
-        };
-        match verdict {
-            Some(why) => {
-                growth.push(growth_step(&candidate, &certified, why));
-                break;
-            }
-            None => {
-                growth.push(growth_step(&candidate, &certified, "accepted".into()));
-                best = candidate;
-                best.certified = Some(certified);
-            }
-        }
-    }
-    best.growth = growth;
+    let primitives: Vec<SampledPrimitive> = setups
+        .iter()
+        .zip(&maps)
+        .map(|(g, map)| SampledPrimitive {
+            name: g.gait.name.clone(),
+            samples: Samples::Map(map),
+            fixed_point_float: g.fixed_point_float,
+            zq: g.zq.clone(),
+            zc: g.zc,
+            half_width: settings.half_width,
+        })
+        .collect();
+    let source = Source {
+        library_name:
+            "biped3d: three gaits of the built-in 3D biped (fitted restricted Poincaré maps)".into(),
+        model_hash: model_hash.clone(),
+        cache_domain: b"safeswitch biped stride samples v2",
+        health: &|| Ok(()),
+    };
+    let grown = crate::sampled::grow(
+        &primitives,
+        &source,
+        &settings.sampling(),
+        &library_settings,
+        cache,
+    )?;
+    let evidence = grown
+        .fits
+        .into_iter()
+        .zip(&setups)
+        .map(|(f, g)| GaitEvidence {
+            name: f.name,
+            fixed_point_float: f.fixed_point_float,
+            region: f.region,
+            fit: f.fit,
+            fixed_point_shift: f.fixed_point_shift,
+            force_sensitivity: g.force_sensitivity,
+            stride_time: g.stride_time,
+            samples_from_cache: f.samples_from_cache,
+        })
+        .collect();
+    let mut best = BipedLibrary {
+        library: grown.library,
+        evidence,
+        settings: settings.clone(),
+        growth: grown.growth,
+        certified: Some(grown.certified),
+        force: Vec::new(),
+    };
     attach_force_budget(biped, &setups, &mut best, settings, &opts)?;
     Ok(best)
+}
+
+/// The integrator settings of the library's stride maps (`settings.rtol`, atol = rtol/10):
+/// the maps `build` samples, and what a sampler serving the built-in biped must use.
+pub fn step_options(settings: &BipedLibrarySettings) -> StepOptions {
+    StepOptions {
+        ode: crate::ode::Options {
+            rtol: settings.rtol,
+            atol: settings.rtol * 0.1,
+            ..crate::ode::Options::default()
+        },
+        ..StepOptions::default()
+    }
 }
 
 /// Points on the boundary `{V_p = c_p}` of a certified basin (and its centre first).
@@ -664,63 +493,8 @@ impl BipedLibrary {
     }
 }
 
-fn region_area(r: &Region) -> f64 {
-    match r.ellipse {
-        None => 4.0 * r.half_width[0] * r.half_width[1],
-        Some(m) => std::f64::consts::PI / (m[0][0] * m[1][1] - m[0][1] * m[1][0]).sqrt(),
-    }
-}
-
-fn growth_step(
-    lib: &BipedLibrary,
-    certified: &crate::certify::Certified,
-    outcome: String,
-) -> GrowthStep {
-    let delta = to_f64(&certified.claims.delta);
-    GrowthStep {
-        region_areas: lib
-            .evidence
-            .iter()
-            .map(|e| region_area(&e.region))
-            .collect(),
-        basin_areas: certified
-            .basins
-            .iter()
-            .map(|b| crate::basin::volume(&b.certificate))
-            .collect(),
-        delta: Some(delta),
-        residual_share: Some(lib.margins(delta).residual_share),
-        outcome,
-    }
-}
-
 fn library_settings(settings: &BipedLibrarySettings) -> Result<Settings, String> {
-    let decay = match &settings.decay {
-        Some(d) => Some(crate::rational::parse_rational(d).map_err(|e| format!("decay: {e}"))?),
-        None => None,
-    };
-    Ok(Settings {
-        switching: crate::library::SwitchingTarget::parse(&settings.switching)
-            .ok_or_else(|| format!("switching: unknown target {:?}", settings.switching))?,
-        kappa: match settings.kappa.as_str() {
-            "auto" => Kappa::Auto,
-            "max-margin" => Kappa::MaxMargin,
-            other => Kappa::Value(
-                crate::rational::parse_rational(other).map_err(|e| format!("kappa: {e}"))?,
-            ),
-        },
-        epsilon: match &settings.epsilon {
-            Some(e) => {
-                Some(crate::rational::parse_rational(e).map_err(|e| format!("epsilon: {e}"))?)
-            }
-            None => None,
-        },
-        decay,
-        rel_tol: 1e-5,
-        na_denominator: 4,
-        lyapunov: crate::library::LyapunovMode::parse(&settings.lyapunov)
-            .ok_or_else(|| format!("lyapunov: unknown mode {:?}", settings.lyapunov))?,
-    })
+    crate::sampled::library_settings(&settings.choices())
 }
 
 /// How the certified disturbance margin δ is used by the fit residual and what is left for a

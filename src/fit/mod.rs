@@ -24,7 +24,9 @@ mod select;
 
 pub use design::{Design, design_points};
 pub use poly::{PolyFit, fit, monomials, num_coeffs};
-pub use sampling::{Cache, sample, sample_cached};
+pub use sampling::{
+    Cache, CachedSamples, sample, sample_cached, sample_cached_checked, sample_cached_report,
+};
 pub use select::{FitReport, covering_radius, fit_select, residual_lipschitz, sample_residuals};
 
 use serde::{Deserialize, Serialize};

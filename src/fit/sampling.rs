@@ -284,15 +284,33 @@ pub fn sample_cached_report<F>(
 where
     F: Fn([f64; 2]) -> Result<[f64; 2], String> + Sync,
 {
+    sample_cached_checked(f, points, cache, key, label, &|| Ok(()))
+        .expect("the check always passes")
+}
+
+/// [`sample_cached_report`] with a `check` run after sampling and before storing: when it fails
+/// (a map whose `Err` values are not all falls — an external sampler that broke, say) nothing
+/// is stored and its error is returned, so a broken run never enters the cache.
+pub fn sample_cached_checked<F>(
+    f: &F,
+    points: &[[f64; 2]],
+    cache: Option<&Cache>,
+    key: &str,
+    label: &str,
+    check: &dyn Fn() -> Result<(), String>,
+) -> Result<CachedSamples, String>
+where
+    F: Fn([f64; 2]) -> Result<[f64; 2], String> + Sync,
+{
     let mut corrupt = None;
     if let Some(c) = cache {
         match c.lookup(key, points) {
             Lookup::Hit(samples) => {
-                return CachedSamples {
+                return Ok(CachedSamples {
                     samples,
                     hit: true,
                     corrupt: None,
-                };
+                });
             }
             Lookup::Miss => {}
             Lookup::Corrupt(why) => {
@@ -303,6 +321,7 @@ where
         }
     }
     let samples = sample(f, points, label);
+    check()?;
     if let Some(c) = cache
         && let Err(e) = c.store(key, &samples)
     {
@@ -311,11 +330,11 @@ where
             c.dir().display()
         );
     }
-    CachedSamples {
+    Ok(CachedSamples {
         samples,
         hit: false,
         corrupt,
-    }
+    })
 }
 
 #[cfg(test)]
