@@ -17,5 +17,6 @@ pub mod primitive;
 pub mod rational;
 pub mod rbd;
 pub mod sampled;
+pub mod sampler;
 pub mod sim;
 pub mod sos;

@@ -28,7 +28,9 @@ Workflow:
   1. safeswitch certify --out cert.json
        Without --library: the built-in 3D biped's three gaits (stride maps sampled on the
        true dynamics and cached, fitted, SoS basins, switching bounds, kernel check; ~1 min).
-       --library FILE.toml certifies a polynomial library instead. Writes the signed
+       --library FILE.toml certifies a polynomial library instead. Your own robot: add
+       `--sampler CMD` (or `--samples ROWS`) and the library is a sampled one, whose stride
+       maps your simulator serves (docs/sampler-protocol.md). Writes the signed
        certificate and its public key beside it (cert.pub); --key KEY signs with your key.
   2. safeswitch verify --cert cert.json --pubkey cert.pub
        The exact kernel re-checks the signature and every claim, and states the claim.
@@ -175,6 +177,35 @@ struct CertifyArgs {
     /// library's setting (1/4 for the built-in biped).
     #[arg(long)]
     decay: Option<String>,
+    /// Your own robot: a command (no shell; quotes group words) that serves the stride maps of
+    /// the sampled library given by --library over the sampler protocol
+    /// (docs/sampler-protocol.md): safeswitch starts it once, writes JSON lines
+    /// {"primitive", "z", "w"} to its stdin and reads {"z_next"} or {"fell"} per line.
+    #[arg(
+        long,
+        requires = "library",
+        conflicts_with = "samples",
+        value_name = "CMD"
+    )]
+    sampler: Option<String>,
+    /// Instead of a live sampler: a JSON Lines file of rows {"primitive", "z", "w", "z_next"}
+    /// (or "fell") for the sampled library given by --library (docs/sampler-protocol.md).
+    #[arg(long, requires = "library", value_name = "ROWS")]
+    samples: Option<PathBuf>,
+    /// Seconds to wait for the sampler's hello line and for each answer; a sampler that takes
+    /// longer is stopped and nothing is written.
+    #[arg(long, default_value_t = 60.0, value_parser = seconds, value_name = "SECONDS")]
+    sampler_timeout: f64,
+}
+
+/// `--sampler-timeout`: finite seconds > 0.
+fn seconds(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(x) if x.is_finite() && x > 0.0 && x <= 86_400.0 => Ok(x),
+        _ => Err(format!(
+            "must be a number of seconds in (0, 86400], not {s:?}"
+        )),
+    }
 }
 
 #[derive(clap::Args)]
@@ -499,7 +530,15 @@ fn check_map_limits(
 fn load_library(path: &std::path::Path) -> Result<safeswitch::library::Library> {
     let bytes = safeswitch::io::read_bounded(path, safeswitch::io::MAX_MODEL_BYTES)
         .with_context(|| format!("cannot read {}", shown_path(path)))?;
-    let lib = safeswitch::library::parse(&bytes, &shown_path(path))?;
+    let lib = match safeswitch::library::parse(&bytes, &shown_path(path)) {
+        Ok(lib) => lib,
+        Err(e) if String::from_utf8_lossy(&bytes).contains("model_version") => bail!(
+            "{}: this looks like a sampled library (it has model_version); certify it with \
+             --sampler CMD or --samples ROWS (docs/sampler-protocol.md) ({e})",
+            shown_path(path)
+        ),
+        Err(e) => return Err(e.into()),
+    };
     let bad = |s: &str| s.chars().any(kernel::body::is_forbidden_char);
     if bad(&lib.name) {
         bail!(
@@ -579,6 +618,9 @@ fn certify(args: CertifyArgs) -> Result<()> {
                 })
         })
         .transpose()?;
+    if args.sampler.is_some() || args.samples.is_some() {
+        return certify_sampled(&args, key, ephemeral);
+    }
     let (lib, biped_lib) = match &args.library {
         Some(l) => {
             let mut lib = load_library(l)?;
@@ -640,59 +682,7 @@ fn certify(args: CertifyArgs) -> Result<()> {
     .with_context(|| format!("cannot write {}", shown_path(&pub_path)))?;
 
     let k = &c.claims;
-    println!("library: {} (sha256 {})", shown(&lib.name), lib.sha256);
-    println!();
-    println!(
-        "{:<14} {:>24} {:>28} {:>10} {:>14} {:>12} {:>8}",
-        "primitive", "z*", "eigenvalues of Dρ(z*)", "λp", "cp", "area", "SDPs"
-    );
-    for (i, b) in c.basins.iter().enumerate() {
-        let z: Vec<String> = b
-            .certificate
-            .fixed_point
-            .iter()
-            .map(|x| format!("{:.4}", f(x)))
-            .collect();
-        let e = fmt_eigenvalues(&c.floats.eigenvalues[i]);
-        println!(
-            "{:<14} {:>24} {:>28} {:>10} {:>14.6} {:>12.6} {:>8}",
-            shown(&k.names[i]),
-            format!("({})", z.join(", ")),
-            e.join(", "),
-            b.certificate.decay.to_string(),
-            f(b.level()),
-            safeswitch::basin::volume(&b.certificate),
-            b.sdp_solves
-        );
-    }
-    println!();
-    println!("λ  = {} ({:.6})   common decay", k.decay, f(&k.decay));
-    println!("κ  = {} ({:.6})", k.kappa, f(&k.kappa));
-    println!(
-        "ω  = {:.9}   (certified bound; exact ω(κ) = {:.9})",
-        f(&k.omega),
-        c.floats.omega_exact
-    );
-    println!("μ  = {:.9}   (= ω/κ)", f(&k.mu));
-    println!("r* = {:.9}   (M(r*) ⊂ ∩ int Bp)", f(&k.r_star));
-    println!("N̄0 = {}   (ln(r*/ω)/ln μ = {:.4})", k.n0, c.floats.n0_real);
-    println!("ε  = {} ({:.6})", k.epsilon, f(&k.epsilon));
-    println!(
-        "N̄a = {}/{} = {:.4}   (ln μ / ln(ε/λ) = {:.4}){}",
-        k.na_num,
-        k.na_den,
-        f64::from(k.na_num) / f64::from(k.na_den),
-        c.floats.na_real,
-        if k.na_num <= k.na_den {
-            "  → switching at every stride is safe"
-        } else {
-            ""
-        }
-    );
-    println!(
-        "δ  = {:.6e}   (disturbance margin, |d| ≤ δ in z)",
-        f(&k.delta)
-    );
+    print_claims(&lib, &c);
     if let Some(b) = &biped_lib {
         println!();
         println!(
@@ -791,6 +781,189 @@ fn certify(args: CertifyArgs) -> Result<()> {
         shown_path(&pub_path)
     );
     Ok(())
+}
+
+/// `certify --sampler CMD --library FILE` or `certify --samples ROWS --library FILE`.
+fn certify_sampled(
+    args: &CertifyArgs,
+    key: ed25519_dalek::SigningKey,
+    ephemeral: bool,
+) -> Result<()> {
+    use safeswitch::cert::envelope::seal;
+    use safeswitch::sampler::library::{
+        Overrides, SampledLibraryFile, certify_with_rows, certify_with_sampler,
+    };
+    let path = args.library.as_ref().expect("clap requires --library");
+    let text = safeswitch::io::read_bounded_text(path, safeswitch::io::MAX_MODEL_BYTES)
+        .with_context(|| format!("cannot read {}", shown_path(path)))?;
+    let file = SampledLibraryFile::parse(&text, &shown_path(path)).map_err(anyhow::Error::msg)?;
+    if let Some(d) = &args.decay {
+        safeswitch::rational::parse_rational(d)
+            .map_err(|e| anyhow::anyhow!("--decay {d:?}: {e}"))?;
+    }
+    let overrides = Overrides {
+        lyapunov: args.lyapunov.as_deref(),
+        switching: args.switching.as_deref(),
+        decay: args.decay.as_deref(),
+    };
+    let t = std::time::Instant::now();
+    let lib = match (&args.sampler, &args.samples) {
+        (Some(cmd), _) => {
+            let cache = safeswitch::fit::Cache::new(safeswitch::fit::Cache::default_dir());
+            println!(
+                "certifying {} through the sampler `{}` (protocol {}, timeout {} s); sample cache {}",
+                shown_path(path),
+                shown(cmd),
+                safeswitch::sampler::PROTOCOL,
+                args.sampler_timeout,
+                cache.dir().display()
+            );
+            certify_with_sampler(
+                file,
+                cmd,
+                std::time::Duration::from_secs_f64(args.sampler_timeout),
+                &overrides,
+                Some(&cache),
+            )
+        }
+        (None, Some(rows)) => {
+            let rows_text = safeswitch::io::read_bounded_text(rows, safeswitch::io::MAX_MODEL_BYTES)
+                .with_context(|| format!("cannot read {}", shown_path(rows)))?;
+            println!(
+                "certifying {} from the rows in {}",
+                shown_path(path),
+                shown_path(rows)
+            );
+            certify_with_rows(file, &rows_text, &shown_path(rows), &overrides)
+        }
+        (None, None) => unreachable!("checked by the caller"),
+    }
+    .map_err(anyhow::Error::msg)?;
+    let c = &lib.grown.certified;
+    let body = lib.body();
+    let envelope = seal(&body, &key).context("cannot canonicalise the certificate body")?;
+    let public = key.verifying_key().to_bytes();
+    kernel::verify::verify_envelope(&envelope, &public, &kernel::Limits::default())
+        .context("the kernel rejected the certificate just produced (a producer bug)")?;
+    let pub_path = pub_beside(&args.out);
+    safeswitch::io::write_atomic(&args.out, &envelope)
+        .with_context(|| format!("cannot write {}", shown_path(&args.out)))?;
+    safeswitch::io::write_atomic(
+        &pub_path,
+        kernel::envelope::format_public_key(&public).as_bytes(),
+    )
+    .with_context(|| format!("cannot write {}", shown_path(&pub_path)))?;
+    println!(
+        "sampled, fitted and certified {} primitives in {:.1} s ({} sampler requests, {} from the cache)",
+        lib.evidence.len(),
+        t.elapsed().as_secs_f64(),
+        lib.requests,
+        lib.evidence
+            .iter()
+            .filter(|e| e.fit.samples_from_cache)
+            .count()
+    );
+    print_claims(&lib.grown.library, c);
+    println!();
+    println!(
+        "{:<14} {:>7} {:>9} {:>12} {:>12} {:>14}",
+        "primitive", "degree", "samples", "held-out", "e_p", "spectral rad."
+    );
+    for e in &lib.evidence {
+        println!(
+            "{:<14} {:>7} {:>9} {:>12.3e} {:>12.3e} {:>14.4}",
+            shown(&e.fit.name),
+            e.fit.fit.degree,
+            e.fit.fit.train_samples + e.fit.fit.heldout_samples,
+            e.fit.fit.heldout_max_residual,
+            e.fit.fit.residual_bound,
+            e.spectral_radius
+        );
+    }
+    let residual = safeswitch::sampled::residual_bound(&lib.grown.fits);
+    println!(
+        "fit residual (empirical) max (e_p + fixed-point shift) = {:.3e} = {:.1}% of δ",
+        residual,
+        100.0 * residual / f(&c.claims.delta)
+    );
+    println!("sampled regions:");
+    for (k, g) in lib.grown.growth.iter().enumerate() {
+        println!(
+            "  {k}: δ {} — {}",
+            g.delta.map_or("—".into(), |d| format!("{d:.3e}")),
+            g.outcome
+        );
+    }
+    println!();
+    println!(
+        "wrote {} and {}",
+        shown_path(&args.out),
+        shown_path(&pub_path)
+    );
+    println!(
+        "signed with {}key id {}",
+        if ephemeral { "an ephemeral " } else { "" },
+        kernel::envelope::key_id(&public)
+    );
+    Ok(())
+}
+
+/// The library's basins and the certified claims, as `certify` prints them.
+fn print_claims(lib: &safeswitch::library::Library, c: &safeswitch::certify::Certified) {
+    let k = &c.claims;
+    println!("library: {} (sha256 {})", shown(&lib.name), lib.sha256);
+    println!();
+    println!(
+        "{:<14} {:>24} {:>28} {:>10} {:>14} {:>12} {:>8}",
+        "primitive", "z*", "eigenvalues of Dρ(z*)", "λp", "cp", "area", "SDPs"
+    );
+    for (i, b) in c.basins.iter().enumerate() {
+        let z: Vec<String> = b
+            .certificate
+            .fixed_point
+            .iter()
+            .map(|x| format!("{:.4}", f(x)))
+            .collect();
+        let e = fmt_eigenvalues(&c.floats.eigenvalues[i]);
+        println!(
+            "{:<14} {:>24} {:>28} {:>10} {:>14.6} {:>12.6} {:>8}",
+            shown(&k.names[i]),
+            format!("({})", z.join(", ")),
+            e.join(", "),
+            b.certificate.decay.to_string(),
+            f(b.level()),
+            safeswitch::basin::volume(&b.certificate),
+            b.sdp_solves
+        );
+    }
+    println!();
+    println!("λ  = {} ({:.6})   common decay", k.decay, f(&k.decay));
+    println!("κ  = {} ({:.6})", k.kappa, f(&k.kappa));
+    println!(
+        "ω  = {:.9}   (certified bound; exact ω(κ) = {:.9})",
+        f(&k.omega),
+        c.floats.omega_exact
+    );
+    println!("μ  = {:.9}   (= ω/κ)", f(&k.mu));
+    println!("r* = {:.9}   (M(r*) ⊂ ∩ int Bp)", f(&k.r_star));
+    println!("N̄0 = {}   (ln(r*/ω)/ln μ = {:.4})", k.n0, c.floats.n0_real);
+    println!("ε  = {} ({:.6})", k.epsilon, f(&k.epsilon));
+    println!(
+        "N̄a = {}/{} = {:.4}   (ln μ / ln(ε/λ) = {:.4}){}",
+        k.na_num,
+        k.na_den,
+        f64::from(k.na_num) / f64::from(k.na_den),
+        c.floats.na_real,
+        if k.na_num <= k.na_den {
+            "  → switching at every stride is safe"
+        } else {
+            ""
+        }
+    );
+    println!(
+        "δ  = {:.6e}   (disturbance margin, |d| ≤ δ in z)",
+        f(&k.delta)
+    );
 }
 
 fn verify(cert: &std::path::Path, pubkey: Option<&std::path::Path>) -> Result<()> {
