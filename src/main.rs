@@ -866,18 +866,23 @@ fn certify_sampled(
     print_claims(&lib.grown.library, c);
     println!();
     println!(
-        "{:<14} {:>7} {:>9} {:>12} {:>12} {:>14}",
-        "primitive", "degree", "samples", "held-out", "e_p", "spectral rad."
+        "{:<14} {:>7} {:>9} {:>12} {:>12} {:>14} {:>14}",
+        "primitive", "degree", "samples", "held-out", "e_p", "spectral rad.", "|∂ρ/∂w| (emp.)"
     );
     for e in &lib.evidence {
         println!(
-            "{:<14} {:>7} {:>9} {:>12.3e} {:>12.3e} {:>14.4}",
+            "{:<14} {:>7} {:>9} {:>12.3e} {:>12.3e} {:>14.4} {:>14}",
             shown(&e.fit.name),
             e.fit.fit.degree,
             e.fit.fit.train_samples + e.fit.fit.heldout_samples,
             e.fit.fit.heldout_max_residual,
             e.fit.fit.residual_bound,
-            e.spectral_radius
+            e.spectral_radius,
+            match (e.input_sensitivity, e.input_probes_fell) {
+                (Some(s), Some(0)) => format!("{s:.4e}"),
+                (Some(s), Some(k)) => format!("{s:.4e} ({k} fell)"),
+                _ => "—".into(),
+            }
         );
     }
     let residual = safeswitch::sampled::residual_bound(&lib.grown.fits);

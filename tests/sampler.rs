@@ -534,6 +534,35 @@ fn certifying_the_biped_through_the_sampler_gives_the_built_in_claims() {
     }
     // the force class needs force profiles, which the protocol does not carry
     assert!(fresh.force.is_none() && reference.force.is_some());
+    // the input probe (±5 N along x and y at z*) against the built-in force sensitivity S_p
+    // (per N·s over 8 directions at 5 N): |Δρ|/|w| ≤ S_p·T, and not much below it
+    let ours = payload(&out);
+    let theirs = payload(Path::new("certificates/biped3d.json"));
+    let num = |v: &serde_json::Value| v.as_str().unwrap().parse::<f64>().unwrap();
+    for k in 0..3 {
+        let e = &ours["evidence"]["primitives"][k];
+        let g = &theirs["evidence"]["gaits"][k];
+        assert_eq!(e["input_probes_fell"].as_u64(), Some(0), "{e}");
+        let mine = num(&e["input_sensitivity"]);
+        let builtin = num(&g["force_sensitivity"]) * num(&g["stride_time"]);
+        assert!(
+            mine <= builtin * 1.0001 && mine >= 0.5 * builtin,
+            "{}: probe {mine:.4e} against the built-in S·T = {builtin:.4e}",
+            g["name"]
+        );
+    }
+}
+
+/// The certificate body of a signed envelope.
+fn payload(path: &Path) -> serde_json::Value {
+    use base64::Engine;
+    let doc: serde_json::Value = serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap();
+    serde_json::from_slice(
+        &base64::engine::general_purpose::STANDARD
+            .decode(doc["payload"].as_str().unwrap())
+            .unwrap(),
+    )
+    .unwrap()
 }
 
 #[test]

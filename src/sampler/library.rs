@@ -85,6 +85,10 @@ pub struct SampledLibraryFile {
     pub state_dim: usize,
     #[serde(default)]
     pub input_dim: usize,
+    /// When set (and `input_dim > 0`): evidence of the input's effect, |ρ(z*, w) − ρ(z*, 0)|/|w|
+    /// for w = ±probe along each input axis (empirical; not in the certified claims).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub input_probe: Option<f64>,
     #[serde(default)]
     pub settings: CertifySettingsFile,
     #[serde(default)]
@@ -116,6 +120,11 @@ impl SampledLibraryFile {
                 "input_dim = {}: at most {MAX_INPUT_DIM}",
                 f.input_dim
             ));
+        }
+        if let Some(p) = f.input_probe
+            && !(p.is_finite() && p > 0.0)
+        {
+            return bad(format!("input_probe = {p}: need a finite number > 0"));
         }
         if f.model_version.trim().is_empty() {
             return bad(
@@ -228,6 +237,12 @@ pub struct SampledEvidence {
     /// Eigenvalue moduli of the central-difference Jacobian at the float fixed point
     /// (of the fit, for rows).
     pub spectral_radius: f64,
+    /// max over w = ±input_probe along each input axis of |ρ(z*, w) − ρ(z*, 0)| / |w|, at the
+    /// float fixed point (when `input_probe` is set); probes that fell are counted instead.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub input_sensitivity: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub input_probes_fell: Option<usize>,
 }
 
 /// A certified sampled library.
@@ -304,7 +319,8 @@ pub fn certify_with_sampler(
             zc,
             half_width: p.half_width.unwrap_or(file.sampling.half_width),
         });
-        extra.push((Some(n.iterations), Some(n.residual), rho));
+        let probe = input_probe(&sampler, &p.name, n.z, file.input_dim, file.input_probe)?;
+        extra.push((Some(n.iterations), Some(n.residual), rho, probe));
     }
     let origin = MapOrigin::Sampler(command.to_string());
     let health = || sampler.health();
@@ -331,18 +347,60 @@ pub fn certify_with_sampler(
     })
 }
 
-fn evidence(grown: &Grown, extra: Vec<(Option<usize>, Option<f64>, f64)>) -> Vec<SampledEvidence> {
+/// Newton's iterations and residual, the spectral radius, the input probe (sensitivity, falls).
+type Extra = (Option<usize>, Option<f64>, f64, Option<(f64, usize)>);
+
+fn evidence(grown: &Grown, extra: Vec<Extra>) -> Vec<SampledEvidence> {
     grown
         .fits
         .iter()
         .zip(extra)
-        .map(|(f, (it, res, rho))| SampledEvidence {
+        .map(|(f, (it, res, rho, probe))| SampledEvidence {
             fit: f.clone(),
             newton_iterations: it,
             newton_residual: res,
             spectral_radius: rho,
+            input_sensitivity: probe.map(|p| p.0),
+            input_probes_fell: probe.map(|p| p.1),
         })
         .collect()
+}
+
+/// The input probe at the fixed point `z` (see [`SampledEvidence::input_sensitivity`]):
+/// `None` without a probe; a protocol error aborts.
+fn input_probe(
+    sampler: &Sampler,
+    name: &str,
+    z: [f64; 2],
+    input_dim: usize,
+    probe: Option<f64>,
+) -> Result<Option<(f64, usize)>, String> {
+    let Some(size) = probe.filter(|_| input_dim > 0) else {
+        return Ok(None);
+    };
+    let at = |w: &[f64]| sampler.eval(name, &z, w);
+    let base = match at(&vec![0.0; input_dim])? {
+        Answer::Next(v) => v,
+        Answer::Fell(why) => {
+            return Err(format!(
+                "primitive {name}: the sampler fell at its own fixed point {z:?}: {why}"
+            ));
+        }
+    };
+    let (mut worst, mut fell) = (0.0f64, 0);
+    for axis in 0..input_dim {
+        for sign in [1.0, -1.0] {
+            let mut w = vec![0.0; input_dim];
+            w[axis] = sign * size;
+            match at(&w)? {
+                Answer::Next(v) => {
+                    worst = worst.max((v[0] - base[0]).hypot(v[1] - base[1]) / size);
+                }
+                Answer::Fell(_) => fell += 1,
+            }
+        }
+    }
+    Ok(Some((worst, fell)))
 }
 
 /// One row of a samples file (JSON Lines, one object per line): the request and the answer of
@@ -438,7 +496,7 @@ pub fn certify_with_rows(
             zc,
             half_width: region.half_width,
         });
-        extra.push((None, None, rho));
+        extra.push((None, None, rho, None));
     }
     let origin = MapOrigin::Rows(sha.clone());
     let source = Source {
