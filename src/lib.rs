@@ -16,5 +16,7 @@ pub mod poly;
 pub mod primitive;
 pub mod rational;
 pub mod rbd;
+pub mod sampled;
+pub mod sampler;
 pub mod sim;
 pub mod sos;
