@@ -123,9 +123,24 @@ fn the_library_certifies_and_the_cache_reproduces_it() {
             .unwrap()
             .starts_with("EMPIRICAL")
     );
-    // a second build hits the cache and gives the same library
+    // A second build: the stride samples hit the cache; the force-experiment entries are
+    // truncated first, so they must be ignored and recomputed, not trusted (one build checks
+    // both; corrupt sample entries are refused at the cache level in tests/fit.rs).
     let (_, gaits) = file.gaits(biped).unwrap();
     let cache = Cache::new(cache_dir());
+    let mut truncated = 0;
+    for entry in std::fs::read_dir(cache_dir()).unwrap() {
+        let path = entry.unwrap().path();
+        let text = std::fs::read(&path).unwrap();
+        let v: serde_json::Value = serde_json::from_slice(&text).unwrap();
+        // a force-experiment entry: its points are experiment indices [k, 0]
+        let first = &v["samples"][0]["z"];
+        if first[0].as_f64() == Some(0.0) && first[1].as_f64() == Some(0.0) {
+            std::fs::write(&path, &text[..text.len() / 2]).unwrap();
+            truncated += 1;
+        }
+    }
+    assert!(truncated >= 3, "{truncated} force-experiment cache entries");
     let again = build(
         biped,
         file,
@@ -136,23 +151,14 @@ fn the_library_certifies_and_the_cache_reproduces_it() {
     .unwrap();
     assert!(again.evidence.iter().all(|e| e.samples_from_cache));
     assert_eq!(again.library, lib.library);
-    // a corrupted (truncated) cache file is ignored and recomputed, not trusted
-    for entry in std::fs::read_dir(cache_dir()).unwrap() {
-        let path = entry.unwrap().path();
-        let text = std::fs::read(&path).unwrap();
-        std::fs::write(&path, &text[..text.len() / 2]).unwrap();
-    }
-    let fresh = build(
-        biped,
-        file,
-        &gaits,
-        &BipedLibrarySettings::default(),
-        Some(&cache),
-    )
-    .unwrap();
     assert_eq!(
-        fresh.library, lib.library,
-        "a corrupted cache changed the library"
+        serde_json::to_value(&again.force).unwrap(),
+        serde_json::to_value(&lib.force).unwrap(),
+        "truncated force-experiment entries changed the force gains"
+    );
+    assert_eq!(
+        again.certified.as_ref().unwrap().claims,
+        lib.certified.as_ref().unwrap().claims
     );
 }
 
