@@ -254,3 +254,58 @@ fn simulate_force_profiles_inside_the_bound_never_escape_and_three_times_it_does
     assert!(outside.contains("OUTSIDE the certificate"), "{outside}");
     assert!(escapes(&outside) > 0, "{outside}");
 }
+
+#[test]
+fn the_gain_holds_at_states_it_was_not_measured_at() {
+    // Three states inside G1's basin that are not among the nine the gain was measured at:
+    // the worst bang-bang profile at F̄ moves z by at most β(F̄) there too.
+    let (_, v) = reference();
+    let f = v.claims.force.as_ref().unwrap();
+    let fbar = to_f64(&f.bound);
+    let beta = to_f64(&f.gain) * fbar + to_f64(&f.gain2) * fbar * fbar;
+    let basin = &v.certificate.primitives[1];
+    let c = [to_f64(&basin.fixed_point[0]), to_f64(&basin.fixed_point[1])];
+    let p = [
+        [to_f64(&basin.lyapunov[0][0]), to_f64(&basin.lyapunov[0][1])],
+        [to_f64(&basin.lyapunov[1][0]), to_f64(&basin.lyapunov[1][1])],
+    ];
+    let level = to_f64(&basin.level);
+    let g = g1();
+    let opts = StepOptions::default();
+    let dt = g.duration / SEGMENTS as f64;
+    for (angle, frac) in [(0.4f64, 0.5f64), (2.2, 0.8), (4.0, 0.3)] {
+        let d = [angle.cos(), angle.sin()];
+        let vd = p[0][0] * d[0] * d[0] + 2.0 * p[0][1] * d[0] * d[1] + p[1][1] * d[1] * d[1];
+        let r = (frac * level / vd).sqrt();
+        let z = [c[0] + r * d[0], c[1] + r * d[1]];
+        let resp =
+            impulse_response(&g.biped, &g.gait.steps, z, SEGMENTS, dt, PROBE_STEP, &opts).unwrap();
+        assert!(
+            resp.bound() <= to_f64(&f.gain) * 1.02,
+            "Σ‖G_j‖ = {} at {z:?}",
+            resp.bound()
+        );
+        let (_, u) = resp.worst();
+        let free = stride(&g.biped, &g.gait.steps, z, &ConstantForce::default(), &opts).unwrap();
+        for sign in [1.0, -1.0] {
+            let profile = resp.worst_profile([sign * u[0], sign * u[1]], fbar);
+            let pushed = stride(
+                &g.biped,
+                &g.gait.steps,
+                z,
+                &SegmentForce::new(dt, profile).unwrap(),
+                &opts,
+            )
+            .unwrap();
+            let shift = (pushed.z[0] - free.z[0]).hypot(pushed.z[1] - free.z[1]);
+            assert!(
+                shift <= beta,
+                "shift {shift:.4e} > β(F̄) = {beta:.4e} at {z:?}"
+            );
+            assert!(
+                shift > 0.5 * beta,
+                "the worst profile moved z by only {shift:.3e}"
+            );
+        }
+    }
+}
