@@ -15,6 +15,18 @@ fn cache_dir() -> std::path::PathBuf {
     std::env::temp_dir().join(format!("safeswitch-biped-cache-{}", std::process::id()))
 }
 
+/// `certify()` of the built library, once for every test that needs it (a second,
+/// independent certification of the same library: the claims must equal the kept ones).
+fn recertified() -> &'static safeswitch::certify::Certified {
+    static C: OnceLock<safeswitch::certify::Certified> = OnceLock::new();
+    C.get_or_init(|| {
+        built()
+            .2
+            .certify()
+            .expect("the built library certifies again")
+    })
+}
+
 fn built() -> &'static (Biped, GaitFile, BipedLibrary) {
     static LIB: OnceLock<(Biped, GaitFile, BipedLibrary)> = OnceLock::new();
     LIB.get_or_init(|| {
@@ -108,7 +120,7 @@ fn the_fits_stay_within_their_residual_bound_at_fresh_points() {
 #[test]
 fn the_library_certifies_and_the_cache_reproduces_it() {
     let (biped, file, lib) = built();
-    let c = lib.certify().expect("certifies");
+    let c = recertified();
     // every switching signal: N̄0 = 0, N̄a = 1 (ADT with N̄a ≤ 1 admits them all)
     assert_eq!(
         (c.claims.n0, c.claims.na_num, c.claims.na_den),
@@ -116,7 +128,7 @@ fn the_library_certifies_and_the_cache_reproduces_it() {
         "the every-stride target"
     );
     assert!(c.claims.force.is_some(), "the force class is stated");
-    let body = lib.body(&c);
+    let body = lib.body(c);
     assert!(
         body["evidence"]["note"]
             .as_str()
@@ -193,8 +205,8 @@ fn the_reference_biped_certificate_verifies_and_is_reproduced() {
     assert_eq!(v.claims.names, ["G0", "G1", "G2"]);
     assert!(v.info.model["kind"].as_str().unwrap().contains("biped"));
     let (_, _, lib) = built();
-    let c = lib.certify().unwrap();
-    let body = lib.body(&c);
+    let c = recertified();
+    let body = lib.body(c);
     let fresh = canonical_json(&body).unwrap();
     let doc: serde_json::Value = serde_json::from_slice(&env).unwrap();
     let payload = base64::engine::general_purpose::STANDARD
@@ -237,7 +249,7 @@ fn the_region_growth_is_logged_monotone_and_confines_the_basins() {
         "{last:?}"
     );
     let kept = lib.certified.as_ref().expect("the build certifies");
-    let again = lib.certify().unwrap();
+    let again = recertified();
     assert_eq!(
         kept.claims, again.claims,
         "the kept certification is not reproducible"
