@@ -309,6 +309,16 @@ fn seed_value(s: &str) -> Result<u64, String> {
 }
 
 /// `--disturbance`: a finite number ≥ 0.
+/// F as given, or to 4 significant digits when it came out of arithmetic.
+fn shown_factor(f: f64) -> String {
+    let short = format!("{f:.4}");
+    if short.parse::<f64>() == Ok(f) {
+        format!("{f}")
+    } else {
+        short
+    }
+}
+
 fn force_newtons(s: &str) -> std::result::Result<f64, String> {
     let f: f64 = s
         .parse()
@@ -1051,6 +1061,12 @@ fn simulate(args: SimulateArgs) -> Result<()> {
     } else {
         1.0
     };
+    if let (true, None, Some(f)) = (is_biped, args.force, &v.claims.force) {
+        let fbar = safeswitch::rational::to_f64(&f.bound);
+        println!(
+            "this certificate states a force class (|F(t)| ≤ F̄ = {fbar:.3} N): `--force {fbar:.3}` drives the true maps with force profiles instead"
+        );
+    }
     let factor = if args.force.is_some() {
         0.0
     } else {
@@ -1113,7 +1129,7 @@ fn simulate(args: SimulateArgs) -> Result<()> {
         Some(f) => format!("force profiles |F(t)| ≤ {f} N"),
         None => format!(
             "disturbances |d| ≤ {}·δ = {:.3e}",
-            factor,
+            shown_factor(factor),
             factor * sys.delta
         ),
     };
