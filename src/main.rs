@@ -597,8 +597,31 @@ fn f(x: &BigRational) -> f64 {
     to_f64(x)
 }
 
+/// Seals `body` with `key`, checks the envelope exactly as `verify` will, and writes it to `out`
+/// and its public key beside it (each atomically); returns the key's path.
+fn seal_check_write(
+    body: &serde_json::Value,
+    key: &ed25519_dalek::SigningKey,
+    out: &std::path::Path,
+) -> Result<PathBuf> {
+    use safeswitch::cert::envelope::seal;
+    let envelope = seal(body, key).context("cannot canonicalise the certificate body")?;
+    let public = key.verifying_key().to_bytes();
+    kernel::verify::verify_envelope(&envelope, &public, &kernel::Limits::default())
+        .context("the kernel rejected the certificate just produced (a producer bug)")?;
+    let pub_path = pub_beside(out);
+    safeswitch::io::write_atomic(out, &envelope)
+        .with_context(|| format!("cannot write {}", shown_path(out)))?;
+    safeswitch::io::write_atomic(
+        &pub_path,
+        kernel::envelope::format_public_key(&public).as_bytes(),
+    )
+    .with_context(|| format!("cannot write {}", shown_path(&pub_path)))?;
+    Ok(pub_path)
+}
+
 fn certify(args: CertifyArgs) -> Result<()> {
-    use safeswitch::cert::envelope::{generate_key, read_signing_key, seal};
+    use safeswitch::cert::envelope::{generate_key, read_signing_key};
     // Read the key before the (longer) computation, so a bad key fails fast.
     let (key, ephemeral) = match &args.key {
         Some(k) => (read_signing_key(k)?, false),
@@ -677,19 +700,8 @@ fn certify(args: CertifyArgs) -> Result<()> {
         None => safeswitch::cert::body::body(&lib, &c),
         Some(b) => b.body(&c),
     };
-    let envelope = seal(&body, &key).context("cannot canonicalise the certificate body")?;
+    let pub_path = seal_check_write(&body, &key, &args.out)?;
     let public = key.verifying_key().to_bytes();
-    // Check what is about to be written exactly as `verify` will.
-    kernel::verify::verify_envelope(&envelope, &public, &kernel::Limits::default())
-        .context("the kernel rejected the certificate just produced (a producer bug)")?;
-    let pub_path = pub_beside(&args.out);
-    safeswitch::io::write_atomic(&args.out, &envelope)
-        .with_context(|| format!("cannot write {}", shown_path(&args.out)))?;
-    safeswitch::io::write_atomic(
-        &pub_path,
-        kernel::envelope::format_public_key(&public).as_bytes(),
-    )
-    .with_context(|| format!("cannot write {}", shown_path(&pub_path)))?;
 
     let k = &c.claims;
     print_claims(&lib, &c);
@@ -799,7 +811,6 @@ fn certify_sampled(
     key: ed25519_dalek::SigningKey,
     ephemeral: bool,
 ) -> Result<()> {
-    use safeswitch::cert::envelope::seal;
     use safeswitch::sampler::library::{
         Overrides, SampledLibraryFile, certify_with_rows, certify_with_sampler,
     };
@@ -851,18 +862,8 @@ fn certify_sampled(
     .map_err(anyhow::Error::msg)?;
     let c = &lib.grown.certified;
     let body = lib.body();
-    let envelope = seal(&body, &key).context("cannot canonicalise the certificate body")?;
+    let pub_path = seal_check_write(&body, &key, &args.out)?;
     let public = key.verifying_key().to_bytes();
-    kernel::verify::verify_envelope(&envelope, &public, &kernel::Limits::default())
-        .context("the kernel rejected the certificate just produced (a producer bug)")?;
-    let pub_path = pub_beside(&args.out);
-    safeswitch::io::write_atomic(&args.out, &envelope)
-        .with_context(|| format!("cannot write {}", shown_path(&args.out)))?;
-    safeswitch::io::write_atomic(
-        &pub_path,
-        kernel::envelope::format_public_key(&public).as_bytes(),
-    )
-    .with_context(|| format!("cannot write {}", shown_path(&pub_path)))?;
     println!(
         "sampled, fitted and certified {} primitives in {:.1} s ({} sampler requests, {} from the cache)",
         lib.evidence.len(),
