@@ -158,6 +158,15 @@ pub struct Newton {
 
 /// Central-difference Jacobian of `map` at z (step `h` relative to |z_c|, at least `h`).
 pub fn central_jacobian(map: &StrideMap, z: [f64; 2], h: f64) -> Result<[[f64; 2]; 2], String> {
+    central_jacobian_of(map, z, h)
+}
+
+/// [`central_jacobian`] for a map with any error type (the biped's `Fell`).
+pub fn central_jacobian_of<E>(
+    map: impl Fn([f64; 2]) -> Result<[f64; 2], E>,
+    z: [f64; 2],
+    h: f64,
+) -> Result<[[f64; 2]; 2], E> {
     let mut j = [[0.0; 2]; 2];
     for c in 0..2 {
         let e = h * z[c].abs().max(1.0);

@@ -442,19 +442,7 @@ pub fn jacobian(
     h: f64,
     opts: &StepOptions,
 ) -> Result<Mat2, Fell> {
-    let mut j = [[0.0; 2]; 2];
-    for c in 0..2 {
-        let e = h * z[c].abs().max(1.0);
-        let mut zp = z;
-        let mut zm = z;
-        zp[c] += e;
-        zm[c] -= e;
-        let (fp, fm) = (rho(biped, gait, zp, opts)?, rho(biped, gait, zm, opts)?);
-        for r in 0..2 {
-            j[r][c] = (fp[r] - fm[r]) / (2.0 * e);
-        }
-    }
-    Ok(j)
+    crate::sampled::central_jacobian_of(|z| rho(biped, gait, z, opts), z, h)
 }
 
 /// A fixed point of ρ and what it says about the gait.
