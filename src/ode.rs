@@ -171,6 +171,14 @@ pub trait System<const N: usize> {
     fn direction(&self, _j: usize) -> Direction {
         Direction::Either
     }
+    /// Where the right-hand side is next discontinuous in time (forward integration only):
+    /// the *last* time `b > t` of the smooth piece that holds the times just after `t`, so that
+    /// `rhs` at `b` is still on that piece and at every time after `b` on the next one. A step
+    /// never crosses `b`: it ends there, and the next step starts from the next piece's slope
+    /// (`rhs` at the float after `b`). `None` (the default): smooth in time.
+    fn next_breakpoint(&self, _t: f64) -> Option<f64> {
+        None
+    }
 }
 
 /// How an integration ended.
@@ -571,8 +579,18 @@ pub fn solve<const N: usize, S: System<N>>(
                 OdeError::StepTooSmall { t, h }
             });
         }
-        let last = (t + 1.01 * h - t_end) * dir >= 0.0;
-        let (hs, t1) = if last { (t_end - t, t_end) } else { (h, t + h) };
+        let mut last = (t + 1.01 * h - t_end) * dir >= 0.0;
+        let (mut hs, mut t1) = if last { (t_end - t, t_end) } else { (h, t + h) };
+        // a breakpoint inside the step (or just past it) ends the step there
+        let mut at_break = false;
+        if dir > 0.0
+            && let Some(b) = sys.next_breakpoint(t)
+            && b > t
+            && b < t_end
+            && t + 1.01 * hs >= b
+        {
+            (hs, t1, last, at_break) = (b - t, b, false, true);
+        }
 
         dopri_stages(sys, t, &y, hs, t1, &mut k, &mut y1, &mut stats).map_err(OdeError::System)?;
         let err = error_norm(&y, &y1, &k, hs, opts);
@@ -598,6 +616,10 @@ pub fn solve<const N: usize, S: System<N>>(
         stats.steps += 1;
         facold = err.max(1e-4);
         let mut hnew = hs / fac;
+        if at_break {
+            // the step was cut short by the breakpoint, not by its error
+            hnew = dir * hnew.abs().max(h.abs());
+        }
         if hnew.abs() > opts.h_max {
             hnew = dir * opts.h_max;
         }
@@ -655,7 +677,17 @@ pub fn solve<const N: usize, S: System<N>>(
         }
         t = t1;
         y = y1;
-        k[0] = k[6];
+        if at_break {
+            // the next piece's slope (k[6] is the last one's)
+            stats.rhs_evals += 1;
+            sys.rhs(t.next_up(), &y, &mut k[0])
+                .map_err(OdeError::System)?;
+            if !all_finite(&k[0]) {
+                return Err(OdeError::NonFinite { t });
+            }
+        } else {
+            k[0] = k[6];
+        }
         for j in 0..ne {
             g_prev[j] = g_new[j];
             if g_new[j] > 0.0 {

@@ -309,3 +309,31 @@ fn the_gain_holds_at_states_it_was_not_measured_at() {
         }
     }
 }
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(256))]
+    /// The segment force's lookup and its switch times agree: constant from just after `t` to
+    /// just before the switch, the next segment from the switch on.
+    #[test]
+    fn segment_force_switches_where_its_lookup_changes(
+        dt in 1e-3f64..0.1,
+        n in 1usize..64,
+        u in 0.0f64..1.2,
+    ) {
+        use safeswitch::biped::dynamics::ExternalForce;
+        let values: Vec<[f64; 2]> = (0..n).map(|j| [j as f64, -(j as f64)]).collect();
+        let f = safeswitch::biped::force::SegmentForce::new(dt, values).unwrap();
+        let t = u * n as f64 * dt;
+        let j = f.segment(t);
+        proptest::prop_assert!(j < n);
+        proptest::prop_assert!(j == 0 || j as f64 * dt <= t);
+        match f.next_switch(t) {
+            Some(s) => {
+                proptest::prop_assert!(s > t);
+                proptest::prop_assert_eq!(f.segment(s.next_down()), f.segment(t.next_up()));
+                proptest::prop_assert_eq!(f.segment(s), f.segment(t.next_up()) + 1);
+            }
+            None => proptest::prop_assert_eq!(f.segment(t.next_up()), n - 1),
+        }
+    }
+}

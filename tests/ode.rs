@@ -834,3 +834,118 @@ proptest! {
         prop_assert!(err < 1e-7, "A = {a}, y0 = {y0:?}: error {err:e}");
     }
 }
+
+// ------------------------------------------------------------------ breakpoints
+
+/// `y' = c_j` on the pieces `[j·dt, (j+1)·dt)` (right-continuous, like a segment force), with
+/// or without announcing the jumps as breakpoints. Records every time `rhs` is called at.
+struct Staircase {
+    dt: f64,
+    slopes: Vec<f64>,
+    announce: bool,
+    calls: Vec<f64>,
+}
+
+impl Staircase {
+    fn piece(&self, t: f64) -> usize {
+        let mut j = ((t.max(0.0) / self.dt) as usize).min(self.slopes.len() - 1);
+        if j > 0 && j as f64 * self.dt > t {
+            j -= 1;
+        } else if j + 1 < self.slopes.len() && (j + 1) as f64 * self.dt <= t {
+            j += 1;
+        }
+        j
+    }
+    /// The exact solution from y(0) = 0.
+    fn exact(&self, t: f64) -> f64 {
+        let j = self.piece(t);
+        self.slopes[..j].iter().sum::<f64>() * self.dt + self.slopes[j] * (t - j as f64 * self.dt)
+    }
+}
+
+impl System<1> for Staircase {
+    type Error = ();
+    fn rhs(&mut self, t: f64, _y: &[f64; 1], dy: &mut [f64; 1]) -> Result<(), ()> {
+        self.calls.push(t);
+        dy[0] = self.slopes[self.piece(t)];
+        Ok(())
+    }
+    fn next_breakpoint(&self, t: f64) -> Option<f64> {
+        let j = self.piece(t.next_up()) + 1;
+        (self.announce && j < self.slopes.len()).then(|| (j as f64 * self.dt).next_down())
+    }
+}
+
+fn staircase(announce: bool) -> (Staircase, f64, Stats) {
+    let slopes: Vec<f64> = (0..32)
+        .map(|j| if j % 3 == 0 { -1.5 } else { 2.0 + j as f64 })
+        .collect();
+    let mut s = Staircase {
+        dt: 0.37 / 32.0,
+        slopes,
+        announce,
+        calls: Vec::new(),
+    };
+    let (out, stats) = solve(&mut s, 0.0, [0.0], 0.37, &tol(1e-10), no_obs).unwrap();
+    let (t, y) = expect_reached(out);
+    let err = (y[0] - s.exact(t)).abs();
+    (s, err, stats)
+}
+
+#[test]
+fn announced_breakpoints_end_steps_exactly_and_save_the_rejections() {
+    let (with, err_with, stats_with) = staircase(true);
+    let (_, err_without, stats_without) = staircase(false);
+    // a piecewise-linear solution is integrated exactly (to rounding) when no step straddles
+    // a jump, and no step is rejected
+    assert!(err_with < 1e-13, "error {err_with:e} with breakpoints");
+    assert_eq!(stats_with.rejected, 0, "{stats_with:?}");
+    assert!(stats_with.steps <= 40, "{stats_with:?}");
+    // without them the controller must shrink onto every jump
+    assert!(stats_without.rejected >= 31, "{stats_without:?}");
+    assert!(
+        stats_without.rhs_evals > 3 * stats_with.rhs_evals,
+        "{stats_without:?} vs {stats_with:?}"
+    );
+    assert!(err_without > err_with, "{err_without:e} vs {err_with:e}");
+    // every step's stages stay on one piece: consecutive calls within a step never straddle a
+    // jump except from a step's end to the next start (a call at the float after the jump)
+    for j in 1..32 {
+        let jump = j as f64 * with.dt;
+        let before = with
+            .calls
+            .iter()
+            .filter(|&&t| t == jump.next_down())
+            .count();
+        let after = with.calls.iter().filter(|&&t| t == jump).count();
+        assert!(
+            before >= 2,
+            "jump {j}: the step ending before it evaluates its end twice"
+        );
+        assert_eq!(
+            after, 1,
+            "jump {j}: the next piece's slope is taken once, at the jump"
+        );
+    }
+}
+
+#[test]
+fn a_breakpoint_beyond_the_end_or_backwards_is_ignored() {
+    let mut s = Staircase {
+        dt: 1.0,
+        slopes: vec![1.0, 3.0],
+        announce: true,
+        calls: Vec::new(),
+    };
+    // the only jump (t = 1) lies past t_end
+    let (out, stats) = solve(&mut s, 0.0, [0.0], 0.5, &tol(1e-10), no_obs).unwrap();
+    let (t, y) = expect_reached(out);
+    assert_eq!(t, 0.5);
+    assert!((y[0] - 0.5).abs() < 1e-14, "{y:?}");
+    assert_eq!(stats.rejected, 0);
+    // backwards from 2 to 0: breakpoints are for forward integration only; still correct
+    let (out, _) = solve(&mut s, 2.0, [4.0], 0.0, &tol(1e-10), no_obs).unwrap();
+    let (t, y) = expect_reached(out);
+    assert_eq!(t, 0.0);
+    assert!(y[0].abs() < 1e-8, "{y:?}");
+}

@@ -43,6 +43,12 @@ pub trait ExternalForce: Sync {
     fn is_zero(&self) -> bool {
         false
     }
+    /// Where the force next jumps: the first absolute time `s > t` at which it may take a new
+    /// value (it is continuous in time on `(t, s)`). `None` (the default): continuous from `t`
+    /// on. The integrator ends its steps at these times (see [`crate::ode::System::next_breakpoint`]).
+    fn next_switch(&self, _t: f64) -> Option<f64> {
+        None
+    }
 }
 
 /// A constant horizontal force (world frame); `[0, 0]` is no force.
@@ -80,6 +86,28 @@ pub struct StepContext<'a> {
     pub correction: Correction,
     pub force: &'a dyn ExternalForce,
     pub frame: Frame,
+}
+
+impl StepContext<'_> {
+    /// The integrator's breakpoint after ODE time `t` (time from the frame's `t0`): the last
+    /// ODE time `b > t` whose absolute time `t0 + b` (as computed in floats) falls before the
+    /// force's next switch, so that `b` is on the current piece and the float after it on the next.
+    fn next_breakpoint(&self, t: f64) -> Option<f64> {
+        let t0 = self.frame.t0;
+        let s = self.force.next_switch(t0 + t.next_up())?;
+        let mut b = s - t0;
+        // a few floats of rounding at most; give up (no breakpoint) if t0 dwarfs b
+        for _ in 0..64 {
+            if t0 + b >= s {
+                b = b.next_down();
+            } else if t0 + b.next_up() < s {
+                b = b.next_up();
+            } else {
+                return (b > t).then_some(b);
+            }
+        }
+        None
+    }
 }
 
 /// The instantaneous closed-loop quantities at one state.
@@ -397,6 +425,9 @@ impl System<4> for ZeroDynamics<'_> {
         self.ctx.event_values(&p, g);
         Ok(())
     }
+    fn next_breakpoint(&self, t: f64) -> Option<f64> {
+        self.ctx.next_breakpoint(t)
+    }
     fn direction(&self, _j: usize) -> Direction {
         Direction::Falling
     }
@@ -421,6 +452,9 @@ impl System<18> for FullOrder<'_> {
             .full_accel(&mut self.buf, self.ctx.frame.t0 + t, y, true)?;
         self.ctx.event_values(&p, g);
         Ok(())
+    }
+    fn next_breakpoint(&self, t: f64) -> Option<f64> {
+        self.ctx.next_breakpoint(t)
     }
     fn direction(&self, _j: usize) -> Direction {
         Direction::Falling

@@ -76,13 +76,42 @@ impl SegmentForce {
     }
 }
 
+impl SegmentForce {
+    /// The start of segment `j`, `j·dt` (the one float every lookup and breakpoint uses).
+    fn start(&self, j: usize) -> f64 {
+        j as f64 * self.dt
+    }
+
+    /// The segment holding `t`: the largest `j` with `start(j) ≤ t` (0 before the first, the
+    /// last one after the end).
+    pub fn segment(&self, t: f64) -> usize {
+        let last = self.values.len() - 1;
+        if !(t > 0.0) {
+            return 0;
+        }
+        let mut j = ((t / self.dt) as usize).min(last);
+        // the quotient may be off by one near a boundary
+        if j > 0 && self.start(j) > t {
+            j -= 1;
+        } else if j < last && self.start(j + 1) <= t {
+            j += 1;
+        }
+        j
+    }
+}
+
 impl ExternalForce for SegmentForce {
     fn force(&self, t: f64, _p: &Vector3<f64>, _v: &Vector3<f64>) -> [f64; 2] {
-        let j = if t > 0.0 { (t / self.dt) as usize } else { 0 };
-        self.values[j.min(self.values.len() - 1)]
+        self.values[self.segment(t)]
     }
     fn is_zero(&self) -> bool {
         self.values.iter().all(|v| *v == [0.0, 0.0])
+    }
+    fn next_switch(&self, t: f64) -> Option<f64> {
+        let j = self.segment(t) + 1;
+        (j < self.values.len())
+            .then(|| self.start(j))
+            .filter(|&s| s > t)
     }
 }
 
