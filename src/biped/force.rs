@@ -86,7 +86,7 @@ impl SegmentForce {
     /// last one after the end).
     pub fn segment(&self, t: f64) -> usize {
         let last = self.values.len() - 1;
-        if !(t > 0.0) {
+        if t.is_nan() || t <= 0.0 {
             return 0;
         }
         let mut j = ((t / self.dt) as usize).min(last);
