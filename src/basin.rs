@@ -668,6 +668,26 @@ impl Confinement {
     }
 }
 
+/// Whether the basin `{xᵀPx ≤ level}` stays inside the region `options` confine it to (a
+/// relative 10⁻⁹ of slack for the float cap); true when nothing confines it. For checking a
+/// basin that did not come from [`certify_basin`] (the cache).
+pub(crate) fn is_confined(
+    options: &BasinOptions,
+    lyapunov: &[Vec<BigRational>],
+    level: &BigRational,
+) -> bool {
+    let n = lyapunov.len();
+    let Ok(conf) = Confinement::new(options, n) else {
+        return false;
+    };
+    let p = DMatrix::from_fn(n, n, |i, j| to_f64(&lyapunov[i][j]));
+    match conf.cap(&p) {
+        Ok(None) => true,
+        Ok(Some(cap)) => to_f64(level) <= cap * (1.0 + 1e-9),
+        Err(_) => false,
+    }
+}
+
 /// The outcome of the float level search.
 struct LevelSearch {
     lo: f64,

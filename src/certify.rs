@@ -5,11 +5,14 @@ use crate::basin::{Basin, BasinError, BasinOptions, ShapeSearch, certify_basin};
 use crate::bounds::{
     BoundsError, Lyapunov, certify_pair, lambda_max_bound, omega_float, r_star_float, sqrt_upper,
 };
+use crate::fit::Cache;
 use crate::library::{Kappa, Library, LyapunovMode, SwitchingTarget};
 use crate::rational::{simplest_in_interval, simplest_within, to_f64};
+use crate::sos::round::kernel_poly;
 use num_bigint::BigInt;
 use num_rational::BigRational;
 use num_traits::{One, Signed, Zero};
+use rayon::prelude::*;
 use safeswitch_kernel as kernel;
 use safeswitch_kernel::switching::pow;
 use safeswitch_kernel::{Disturbance, PairBound, SwitchingCertificate, VerifiedClaims};
@@ -88,9 +91,13 @@ fn basins_with(
     lib: &Library,
     common: Option<&Vec<Vec<Q>>>,
     shape: ShapeSearch,
+    cache: Option<&Cache>,
 ) -> Result<Vec<Basin>, CertifyError> {
-    lib.primitives
-        .iter()
+    // in parallel; the results are collected in order and the first error (in primitive
+    // order) is the one reported, so the outcome does not depend on the schedule
+    let results: Vec<Result<Basin, CertifyError>> = lib
+        .primitives
+        .par_iter()
         .map(|p| {
             let options = BasinOptions {
                 decay: p.decay.clone().or_else(|| lib.settings.decay.clone()),
@@ -101,12 +108,28 @@ fn basins_with(
                 shape,
                 ..BasinOptions::default()
             };
-            certify_basin(&p.map, &p.fixed_point, &options).map_err(|source| CertifyError::Basin {
-                primitive: p.name.clone(),
-                source,
-            })
+            let key = cache.map(|_| crate::basin_cache::key(&p.map, &p.fixed_point, &options));
+            if let (Some(cache), Some(key)) = (cache, &key) {
+                let map: Vec<kernel::Poly> = p.map.iter().map(kernel_poly).collect();
+                if let Some(b) =
+                    crate::basin_cache::load(cache, key, &map, &p.fixed_point, &options)
+                {
+                    return Ok(b);
+                }
+            }
+            let b = certify_basin(&p.map, &p.fixed_point, &options).map_err(|source| {
+                CertifyError::Basin {
+                    primitive: p.name.clone(),
+                    source,
+                }
+            })?;
+            if let (Some(cache), Some(key)) = (cache, &key) {
+                crate::basin_cache::store(cache, key, &b);
+            }
+            Ok(b)
         })
-        .collect()
+        .collect();
+    results.into_iter().collect()
 }
 
 /// The better of two certifications: larger N̄0, then smaller N̄a, then larger δ.
@@ -119,15 +142,27 @@ fn better(a: &Certified, b: &Certified) -> bool {
 /// Certifies a library (see ARCHITECTURE §4), choosing the Lyapunov matrices as its settings
 /// say ([`LyapunovMode`]).
 pub fn certify_library(lib: &Library) -> Result<Certified, CertifyError> {
+    certify_library_cached(lib, None)
+}
+
+/// [`certify_library`] with the basin searches through `cache` (see [`crate::basin_cache`]:
+/// an entry is used only when the kernel accepts its certificates again, so the result is the
+/// same as without the cache).
+pub fn certify_library_cached(
+    lib: &Library,
+    cache: Option<&Cache>,
+) -> Result<Certified, CertifyError> {
     let mode = lib.settings.lyapunov;
     if mode == LyapunovMode::Equation {
-        return certify_basins(lib, basins_with(lib, None, ShapeSearch::Fixed)?);
+        return certify_basins(lib, basins_with(lib, None, ShapeSearch::Fixed, cache)?);
     }
-    let each = basins_with(lib, None, ShapeSearch::default());
     if mode == LyapunovMode::Each {
-        return certify_basins(lib, each?);
+        return certify_basins(lib, basins_with(lib, None, ShapeSearch::default(), cache)?);
     }
-    let equation = basins_with(lib, None, ShapeSearch::Fixed);
+    let (each, equation) = rayon::join(
+        || basins_with(lib, None, ShapeSearch::default(), cache),
+        || basins_with(lib, None, ShapeSearch::Fixed, cache),
+    );
     // one P for all: every primitive's searched and Lyapunov-equation P in turn (whether or
     // not those basins nest as they are), each used for every primitive
     let mut candidates: Vec<Vec<Vec<Q>>> = Vec::new();
@@ -144,8 +179,11 @@ pub fn certify_library(lib: &Library) -> Result<Certified, CertifyError> {
             .expect("no basins without an error"));
     }
     let mut results: Vec<Result<Certified, CertifyError>> = candidates
-        .iter()
-        .map(|p| basins_with(lib, Some(p), ShapeSearch::Fixed).and_then(|b| certify_basins(lib, b)))
+        .par_iter()
+        .map(|p| {
+            basins_with(lib, Some(p), ShapeSearch::Fixed, cache)
+                .and_then(|b| certify_basins(lib, b))
+        })
         .collect();
     if mode == LyapunovMode::Auto {
         results.push(each.and_then(|b| certify_basins(lib, b)));

@@ -1,6 +1,7 @@
 // Links the BLAS/LAPACK symbols that clarabel's SDP cone calls (implemented on faer).
 extern crate lapack_faer;
 pub mod basin;
+pub mod basin_cache;
 pub mod biped;
 pub mod bounds;
 pub mod cert;

@@ -542,7 +542,8 @@ pub fn grow(
         RegionFailure::Other(m) | RegionFailure::Fatal(m) => m,
     })?;
     eprintln!("certifying the sampled box (basins by SoS, switching bounds) …");
-    let mut best_cert = crate::certify::certify_library(&best).map_err(|e| e.to_string())?;
+    let mut best_cert =
+        crate::certify::certify_library_cached(&best, cache).map_err(|e| e.to_string())?;
     let mut growth = vec![growth_step(
         &best_fits,
         &best_cert,
@@ -594,7 +595,7 @@ pub fn grow(
             }
             Err(RegionFailure::Fatal(m)) => return Err(m),
         };
-        let certified = match crate::certify::certify_library(&candidate) {
+        let certified = match crate::certify::certify_library_cached(&candidate, cache) {
             Ok(c) => c,
             Err(e) => {
                 growth.push(stop(format!("stopped: certification failed ({e})")));
