@@ -73,7 +73,7 @@ pub struct BipedLibrarySettings {
 impl Default for BipedLibrarySettings {
     fn default() -> Self {
         BipedLibrarySettings {
-            half_width: [0.11, 0.165],
+            half_width: [0.2, 0.3],
             per_axis: 15,
             min_degree: 1,
             max_degree: 5,
