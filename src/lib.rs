@@ -10,6 +10,7 @@ pub mod expr;
 pub mod fit;
 pub mod guard;
 pub mod io;
+pub mod jobs;
 pub mod library;
 pub mod ode;
 pub mod poly;
