@@ -140,6 +140,10 @@ pub struct ClaimDiagnostics {
 /// The built-in biped's evidence, as `certify` prints it.
 #[derive(Clone, Debug, Serialize)]
 pub struct BipedEvidence {
+    /// Seconds to sample, fit and certify (with the region growth).
+    pub seconds: f64,
+    /// Gaits whose samples came from the cache.
+    pub from_cache: usize,
     pub gaits: Vec<BipedGaitRow>,
     pub margins: Margins,
     /// Segments per stride of the force-gain measurement.
@@ -173,6 +177,8 @@ pub struct ForceGainRow {
 /// A sampled library's evidence, as `certify` prints it.
 #[derive(Clone, Debug, Serialize)]
 pub struct SampledEvidence {
+    /// The sampler command, or the rows file's SHA-256.
+    pub origin: String,
     pub seconds: f64,
     pub requests: u64,
     /// Primitives whose samples came from the cache.
@@ -363,12 +369,12 @@ pub fn certify(options: &CertifyOptions, progress: &dyn Progress) -> anyhow::Res
                 crate::fit::Cache::default_dir().display()
             ));
             let b = build_biped_library(options, progress)?;
-            (b.library.clone(), Some(b))
+            (b.0.library.clone(), Some(b))
         }
     };
     // the biped library was certified while its regions were grown: the same (deterministic)
     // result, not computed twice
-    let c = match biped_lib.as_ref().and_then(|b| b.certified.clone()) {
+    let c = match biped_lib.as_ref().and_then(|b| b.0.certified.clone()) {
         Some(c) => c,
         None => {
             progress.note(&format!(
@@ -382,12 +388,14 @@ pub fn certify(options: &CertifyOptions, progress: &dyn Progress) -> anyhow::Res
     let delta_f = to_f64(&c.claims.delta);
     let body = match &biped_lib {
         None => crate::cert::body::body(&lib, &c),
-        Some(b) => b.body(&c),
+        Some(b) => b.0.body(&c),
     };
     let public_key = seal_check_write(&body, &key, &options.out)?;
     let public = key.verifying_key().to_bytes();
     let (library, primitives, claims, diagnostics) = claims_part(&lib, &c);
-    let biped = biped_lib.as_ref().map(|b| BipedEvidence {
+    let biped = biped_lib.as_ref().map(|(b, seconds)| BipedEvidence {
+        seconds: *seconds,
+        from_cache: b.evidence.iter().filter(|e| e.samples_from_cache).count(),
         gaits: b
             .evidence
             .iter()
@@ -445,7 +453,7 @@ pub fn certify(options: &CertifyOptions, progress: &dyn Progress) -> anyhow::Res
 fn build_biped_library(
     options: &CertifyOptions,
     progress: &dyn Progress,
-) -> anyhow::Result<crate::biped::library::BipedLibrary> {
+) -> anyhow::Result<(crate::biped::library::BipedLibrary, f64)> {
     use crate::biped::library::{BipedLibrarySettings, build};
     use crate::biped::{Biped, GaitFile};
     let biped = Biped::builtin();
@@ -464,14 +472,15 @@ fn build_biped_library(
         settings.decay = Some(d.to_string());
     }
     let lib = build(&biped, &file, &gaits, &settings, Some(&cache)).map_err(anyhow::Error::msg)?;
+    let seconds = t.elapsed().as_secs_f64();
     let hits = lib.evidence.iter().filter(|e| e.samples_from_cache).count();
     progress.line(&format!(
         "sampled, fitted and certified {} gaits (regions grown) in {:.1} s ({} sampled from the cache)",
         lib.evidence.len(),
-        t.elapsed().as_secs_f64(),
+        seconds,
         hits
     ));
-    Ok(lib)
+    Ok((lib, seconds))
 }
 
 /// `certify --sampler CMD --library FILE` or `certify --samples ROWS --library FILE`.
@@ -545,6 +554,7 @@ fn certify_sampled(
     let seconds = t.elapsed().as_secs_f64();
     let (library, primitives, claims, diagnostics) = claims_part(&lib.grown.library, c);
     let sampled = SampledEvidence {
+        origin: lib.origin_detail.clone(),
         seconds,
         requests: lib.requests,
         from_cache: lib
