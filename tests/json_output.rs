@@ -464,3 +464,133 @@ fn biped_map_and_dynamics_json() {
     assert_eq!(plain, v);
     assert!(v.is_object() && !v.as_object().unwrap().is_empty());
 }
+
+/// A contracting quadratic map about `c` (as in tests/sampler.rs).
+fn toy_map(c: [f64; 2], z: [f64; 2]) -> [f64; 2] {
+    let x = [z[0] - c[0], z[1] - c[1]];
+    [
+        c[0] + 0.3 * x[0] + 0.1 * x[1] + 0.2 * x[0] * x[0],
+        c[1] - 0.05 * x[0] + 0.25 * x[1] - 0.1 * x[0] * x[1],
+    ]
+}
+
+const ROWS_LIBRARY: &str = r#"
+name = "toy maps from rows"
+model_version = "toy 1"
+state_dim = 2
+input_dim = 0
+
+[settings]
+decay = "1/2"
+
+[sampling]
+max_degree = 3
+
+[[primitive]]
+name = "P"
+fixed_point = [0.0, 1.0]
+
+[[primitive]]
+name = "Q"
+fixed_point = [0.01, 1.0]
+"#;
+
+/// certify --samples --json: the sampled evidence as the text shows it, and the library's job
+/// gives the same report (but for the run time) and the same certificate bytes.
+#[test]
+fn certify_from_rows_json_carries_the_sampled_evidence() {
+    let dir = scratch("rows");
+    let lib = dir.join("lib.toml");
+    std::fs::write(&lib, ROWS_LIBRARY).unwrap();
+    let rows = dir.join("rows.jsonl");
+    let mut text_rows = String::new();
+    for (name, c) in [("P", [0.0, 1.0]), ("Q", [0.01, 1.0])] {
+        for i in 0..9 {
+            for j in 0..9 {
+                let z = [c[0] - 0.3 + 0.075 * i as f64, c[1] - 0.3 + 0.075 * j as f64];
+                let row = serde_json::json!({"primitive": name, "z": z, "w": [], "z_next": toy_map(c, z)});
+                text_rows.push_str(&format!("{row}\n"));
+            }
+        }
+    }
+    std::fs::write(&rows, text_rows).unwrap();
+    let key = dir.join("key");
+    assert!(
+        run(&["keygen", "--out", key.to_str().unwrap()])
+            .status
+            .success()
+    );
+    let certify = |out: &Path, json: bool| {
+        let mut a = vec![
+            "certify",
+            "--samples",
+            rows.to_str().unwrap(),
+            "--library",
+            lib.to_str().unwrap(),
+            "--key",
+            key.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        if json {
+            a.push("--json");
+        }
+        run(&a)
+    };
+    let t = text(&certify(&dir.join("text.json"), false));
+    let cli_out = dir.join("cli.json");
+    let o = certify(&cli_out, true);
+    let v = json_of(&o);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("from the rows in"));
+    assert_eq!(v["source"], "rows");
+    assert!(v["biped"].is_null());
+    let sampled = &v["sampled"];
+    assert_eq!(s(&sampled["origin"]).len(), 64, "{sampled}");
+    assert_eq!(sampled["requests"], 0);
+    let names: Vec<&str> = sampled["primitives"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| s(&p["name"]))
+        .collect();
+    assert_eq!(names, ["P", "Q"]);
+    for p in sampled["primitives"].as_array().unwrap() {
+        // the evidence table's row (the basin table above starts with the name too)
+        let prefix = format!("{:<14} ", s(&p["name"]));
+        let row = t.lines().rfind(|l| l.starts_with(&prefix)).unwrap();
+        assert!(row.contains(&format!(" {} ", p["degree"])), "{row}");
+        assert!(
+            row.contains(&format!("{:.3e}", p["residual_bound"].as_f64().unwrap())),
+            "{row}"
+        );
+    }
+    let growth = sampled["growth"].as_array().unwrap();
+    assert!(!growth.is_empty());
+    let listed = t
+        .lines()
+        .skip_while(|l| *l != "sampled regions:")
+        .skip(1)
+        .take_while(|l| l.starts_with("  "))
+        .count();
+    assert_eq!(listed, growth.len(), "{t}");
+    assert!(line(&t, "δ  =").contains(&format!(
+        "{:.6e}",
+        v["claims"]["approx"]["delta"].as_f64().unwrap()
+    )));
+    // the library's job
+    let lib_out = dir.join("lib.json");
+    let mut options = jobs::certify::CertifyOptions::new(&lib_out);
+    options.library = Some(lib.clone());
+    options.samples = Some(rows.clone());
+    options.key = Some(key.clone());
+    let r = jobs::certify::certify(&options, &Quiet).unwrap();
+    let mut got = serde_json::to_value(&r).unwrap();
+    got["certificate"] = v["certificate"].clone();
+    got["public_key"] = v["public_key"].clone();
+    got["sampled"]["seconds"] = v["sampled"]["seconds"].clone();
+    assert_eq!(got, v);
+    assert_eq!(
+        std::fs::read(&cli_out).unwrap(),
+        std::fs::read(&lib_out).unwrap()
+    );
+}
