@@ -9,6 +9,7 @@ pub mod examples;
 pub mod expr;
 pub mod fit;
 pub mod guard;
+pub mod interval;
 pub mod io;
 pub mod library;
 pub mod ode;

@@ -1,0 +1,874 @@
+//! Validated integration of `x' = f(x)` with a terminal event and an impact reset.
+//!
+//! The method (proofs in `proofs/validated-numerics.md` §3–§5):
+//!
+//! * **Sets** are carried in Lohner's form [`LohnerSet`]: `{x̂ + B r : r ∈ [r]}` with a
+//!   float centre `x̂`, a float matrix `B` and an interval vector `[r]`. After each step the
+//!   set `Y + C [r]` (narrow interval vector `Y`, interval matrix `C`) is re-wrapped with
+//!   `B' = Q` from a QR factorisation of `mid(C)` (columns sorted by `‖C_j‖·rad(r_j)`, as in
+//!   Lohner's QR method), `r' = (Q⁻¹C) r + Q⁻¹(Y − x̂')`, with `Q⁻¹` enclosed by the verified
+//!   inverse; if that fails, `B' = I` (box wrapping).
+//! * **A-priori enclosure** ([`apriori`]): a box `E` with `X + [0,h]·f(E) ⊆ E`, found by
+//!   Picard iteration on an inflated box; then `φ([0,h], X) ⊆ X + [0,h]·f(E)`.
+//! * **Lohner step** (first order with a second-order remainder):
+//!   `φ(h, x̂) ∈ x̂ + h f(x̂) + h²/2 · Df(Ê) f(Ê)` (Ê: a-priori box of the centre), and for
+//!   `x ∈ X`, `φ(h, x) − φ(h, x̂) ∈ J (x − x̂)` with `J = I + h·Df(E)·W ∋ Dφ(h, y)`, where `W`
+//!   is an a-priori enclosure of the variational solution on `[0, h]`
+//!   (`I + [0,h]·Df(E)·W ⊆ W`).
+//! * **Event** `g(x) = 0` crossed upwards (`g < 0` before): once a step's a-priori box
+//!   may meet the surface, transversality `D = ∇g(E)·f(E) > 0` is required and the crossing
+//!   time of every trajectory from `X` lies in `T = (−g(X)/D) ∩ [0, H]`; if `T.hi ≤ H`,
+//!   every trajectory crosses exactly once. The centre's crossing time `T̂` is narrowed by
+//!   interval Newton steps on the time, and the state on the surface is enclosed in
+//!   mean-value form: `P(X) ⊆ φ(T̂, x̂) + (I − f(E)∇g(E)ᵀ/D)·(I + T·Df(E)·W)·B [r]`.
+//! * **Reset** `Δ` in mean-value form: `Δ(X) ⊆ Δ(x̂) + DΔ(hull X)·B [r]`.
+//!
+//! The top-level [`stride`] returns an enclosure of the stride map `P = Δ ∘ (flow to the
+//! event)` over a box `Z`, and an interval Jacobian containing `DP(z)` for all `z ∈ Z`
+//! (for mean-value residual bounds).
+
+use super::linalg::{
+    self, IMatrix, IVec, vadd, vdot, vhull, vmid, vpoint, vscale, vsub, vsubset, vwidth,
+};
+use super::{Interval, IntervalError};
+use nalgebra::DMatrix;
+
+/// A vector field evaluated on boxes.
+pub trait IntervalField {
+    /// The state dimension.
+    fn dim(&self) -> usize;
+    /// An interval vector containing `f(y)` for every `y ∈ x`.
+    fn eval(&self, x: &[Interval]) -> Result<IVec, IntervalError>;
+    /// An interval matrix containing `Df(y)` for every `y ∈ x`.
+    fn jacobian(&self, x: &[Interval]) -> Result<IMatrix, IntervalError>;
+    /// Optionally, an interval vector containing the second derivative
+    /// `D²f(y)[u, v] = Σⱼₖ ∂²f/∂yⱼ∂yₖ uⱼ vₖ` for every `y ∈ x`, `u ∈ u`, `v ∈ v`. When given,
+    /// the centre is propagated by a Taylor polynomial of order 2 with an order-3
+    /// remainder (global width O(h³) instead of O(h²)); `None` (the default) keeps the
+    /// order-1 polynomial with an order-2 remainder.
+    fn second_derivative(
+        &self,
+        _x: &[Interval],
+        _u: &[Interval],
+        _v: &[Interval],
+    ) -> Option<Result<IVec, IntervalError>> {
+        None
+    }
+}
+
+/// A scalar event function `g` (the event is `g = 0` reached from `g < 0`).
+pub trait EventFunction {
+    /// An interval containing `g(y)` for every `y ∈ x`.
+    fn eval(&self, x: &[Interval]) -> Result<Interval, IntervalError>;
+    /// An interval vector containing `∇g(y)` for every `y ∈ x`.
+    fn gradient(&self, x: &[Interval]) -> Result<IVec, IntervalError>;
+}
+
+/// A map `Rⁿ → Rⁿ` (the reset / impact map) on boxes.
+pub trait IntervalMap {
+    fn eval(&self, x: &[Interval]) -> Result<IVec, IntervalError>;
+    fn jacobian(&self, x: &[Interval]) -> Result<IMatrix, IntervalError>;
+}
+
+type R<T> = Result<T, IntervalError>;
+
+/// Closures as an [`IntervalField`] / [`IntervalMap`]: `Closures { dim, f, df }`.
+pub struct Closures<F, J> {
+    pub dim: usize,
+    pub f: F,
+    pub df: J,
+}
+
+impl<F: Fn(&[Interval]) -> R<IVec>, J: Fn(&[Interval]) -> R<IMatrix>> IntervalField
+    for Closures<F, J>
+{
+    fn dim(&self) -> usize {
+        self.dim
+    }
+    fn eval(&self, x: &[Interval]) -> R<IVec> {
+        (self.f)(x)
+    }
+    fn jacobian(&self, x: &[Interval]) -> R<IMatrix> {
+        (self.df)(x)
+    }
+}
+
+impl<F: Fn(&[Interval]) -> R<IVec>, J: Fn(&[Interval]) -> R<IMatrix>> IntervalMap
+    for Closures<F, J>
+{
+    fn eval(&self, x: &[Interval]) -> R<IVec> {
+        (self.f)(x)
+    }
+    fn jacobian(&self, x: &[Interval]) -> R<IMatrix> {
+        (self.df)(x)
+    }
+}
+
+/// Closures with a second derivative: `ClosuresD2 { dim, f, df, d2f }`, where
+/// `d2f(x, u, v) ∋ D²f(y)[u, v]` (see [`IntervalField::second_derivative`]).
+pub struct ClosuresD2<F, J, H> {
+    pub dim: usize,
+    pub f: F,
+    pub df: J,
+    pub d2f: H,
+}
+
+impl<F, J, H> IntervalField for ClosuresD2<F, J, H>
+where
+    F: Fn(&[Interval]) -> R<IVec>,
+    J: Fn(&[Interval]) -> R<IMatrix>,
+    H: Fn(&[Interval], &[Interval], &[Interval]) -> R<IVec>,
+{
+    fn dim(&self) -> usize {
+        self.dim
+    }
+    fn eval(&self, x: &[Interval]) -> R<IVec> {
+        (self.f)(x)
+    }
+    fn jacobian(&self, x: &[Interval]) -> R<IMatrix> {
+        (self.df)(x)
+    }
+    fn second_derivative(&self, x: &[Interval], u: &[Interval], v: &[Interval]) -> Option<R<IVec>> {
+        Some((self.d2f)(x, u, v))
+    }
+}
+
+/// Closures as an [`EventFunction`]: `EventClosures { g, grad }`.
+pub struct EventClosures<G, D> {
+    pub g: G,
+    pub grad: D,
+}
+
+impl<G: Fn(&[Interval]) -> R<Interval>, D: Fn(&[Interval]) -> R<IVec>> EventFunction
+    for EventClosures<G, D>
+{
+    fn eval(&self, x: &[Interval]) -> R<Interval> {
+        (self.g)(x)
+    }
+    fn gradient(&self, x: &[Interval]) -> R<IVec> {
+        (self.grad)(x)
+    }
+}
+
+/// Failures of the validated integrator. None of them is a wrong answer: each means no
+/// enclosure was produced.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum FlowError {
+    #[error(transparent)]
+    Interval(#[from] IntervalError),
+    /// No a-priori enclosure was found even at the smallest step.
+    #[error("no a-priori enclosure at t ≈ {t:e} with h ≥ h_min = {h_min:e}")]
+    StepTooSmall { t: f64, h_min: f64 },
+    /// More than `max_steps` steps.
+    #[error("{steps} steps reached at t ≈ {t:e}")]
+    TooManySteps { t: f64, steps: usize },
+    /// The initial box is not strictly before the event surface (`g(Z) < 0` fails).
+    #[error("the initial box is not strictly before the event surface: g(Z) = {g}")]
+    NotBeforeSurface { g: Interval },
+    /// `dg/dt = ∇g·f` over the crossing enclosure is not bounded away from 0.
+    #[error("transversality not verified near the surface: dg/dt ∈ {dgdt} at t ≈ {t:e}")]
+    NotTransversal { t: f64, dgdt: Interval },
+    /// The set could not be brought to the surface so that all of it crosses in one step.
+    #[error("the crossing could not be resolved at t ≈ {t:e}: crossing times {times}")]
+    EventUnresolved { t: f64, times: Interval },
+    /// No event before `t_max`.
+    #[error("no event before t_max = {t_max:e}")]
+    NoEvent { t_max: f64 },
+    /// A float quantity became non-finite.
+    #[error("non-finite enclosure at t ≈ {t:e}")]
+    NonFinite { t: f64 },
+}
+
+/// Step-size control of the validated integrator.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FlowOptions {
+    /// First step size tried.
+    pub h_init: f64,
+    /// Largest step size (the accuracy knob: the enclosure of a point grows like h² T).
+    pub h_max: f64,
+    /// Smallest step size before [`FlowError::StepTooSmall`].
+    pub h_min: f64,
+    /// Step limit.
+    pub max_steps: usize,
+    /// Give up looking for the event after this time.
+    pub t_max: f64,
+}
+
+impl Default for FlowOptions {
+    fn default() -> Self {
+        FlowOptions {
+            h_init: 1e-3,
+            h_max: 1e-3,
+            h_min: 1e-9,
+            max_steps: 1_000_000,
+            t_max: 100.0,
+        }
+    }
+}
+
+/// A set `{x̂ + C r₀ + B r : r₀ ∈ [r₀], r ∈ [r]}` (Lohner's method in the "doubleton"
+/// form of CAPD's `C0Rect2Set`): `C r₀` carries the linearised image of the initial box
+/// (so the hull of a small box's image is tight), `B r` the accumulated truncation and
+/// rounding errors, QR-wrapped.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LohnerSet {
+    pub center: Vec<f64>,
+    /// Float matrix acting on the initial box offsets.
+    pub c: DMatrix<f64>,
+    /// The initial box minus its midpoint (fixed).
+    pub r0: IVec,
+    /// Float (orthogonal, when QR succeeded) matrix of the error part.
+    pub basis: DMatrix<f64>,
+    pub r: IVec,
+}
+
+impl LohnerSet {
+    /// The box `z` as `mid(z) + I·(z − mid(z))`.
+    pub fn from_box(z: &[Interval]) -> LohnerSet {
+        let n = z.len();
+        let center = vmid(z);
+        let r0 = vsub(z, &vpoint(&center));
+        LohnerSet {
+            c: DMatrix::identity(n, n),
+            r0,
+            basis: DMatrix::identity(n, n),
+            r: vec![Interval::ZERO; n],
+            center,
+        }
+    }
+
+    pub fn dim(&self) -> usize {
+        self.center.len()
+    }
+
+    /// The interval hull `x̂ + C [r₀] + B [r]`.
+    pub fn hull(&self) -> IVec {
+        vadd(
+            &vadd(
+                &vpoint(&self.center),
+                &IMatrix::from_f64(&self.c).mul_vec(&self.r0),
+            ),
+            &IMatrix::from_f64(&self.basis).mul_vec(&self.r),
+        )
+    }
+
+    /// `{x − x̂}` as `C r₀ + B r`, multiplied by an interval matrix `a` (row vector etc.).
+    fn apply(&self, a: &IMatrix) -> IVec {
+        vadd(
+            &a.mul(&IMatrix::from_f64(&self.c)).mul_vec(&self.r0),
+            &a.mul(&IMatrix::from_f64(&self.basis)).mul_vec(&self.r),
+        )
+    }
+
+    /// The image set `Y + A (C r₀ + B r)` re-wrapped (see the module doc): `Y` encloses
+    /// the image of the centre, `A` the derivative of the map over the hull.
+    fn push(&self, y: &[Interval], a: &IMatrix) -> R<LohnerSet> {
+        let n = y.len();
+        let center = vmid(y);
+        let ac = a.mul(&IMatrix::from_f64(&self.c));
+        let c_new = ac.mid();
+        if !c_new.iter().all(|x| x.is_finite()) {
+            return Err(IntervalError::Singular(
+                "non-finite C in the Lohner set".into(),
+            ));
+        }
+        let dc = ac.sub(&IMatrix::from_f64(&c_new));
+        let err = vadd(&vsub(y, &vpoint(&center)), &dc.mul_vec(&self.r0));
+        let ab = a.mul(&IMatrix::from_f64(&self.basis));
+        if let Some((q, r)) = Self::wrap_qr(&ab, &self.r, &err) {
+            return Ok(LohnerSet {
+                center,
+                c: c_new,
+                r0: self.r0.clone(),
+                basis: q,
+                r,
+            });
+        }
+        // Box wrapping: B = I, r' = A B r + err.
+        Ok(LohnerSet {
+            center,
+            c: c_new,
+            r0: self.r0.clone(),
+            basis: DMatrix::identity(n, n),
+            r: vadd(&ab.mul_vec(&self.r), &err),
+        })
+    }
+
+    /// `Q` from the QR factorisation of `mid(AB)` (columns sorted by `‖·‖·rad(r_j)`), and
+    /// `r' = (Q⁻¹ A B) r + Q⁻¹ err` with `Q⁻¹` enclosed by the verified inverse.
+    fn wrap_qr(ab: &IMatrix, r: &[Interval], err: &[Interval]) -> Option<(DMatrix<f64>, IVec)> {
+        let n = r.len();
+        let m = ab.mid();
+        if !m.iter().all(|x| x.is_finite()) {
+            return None;
+        }
+        let mut order: Vec<usize> = (0..n).collect();
+        let score = |j: usize| m.column(j).norm() * (r[j].rad() + 1e-300);
+        order.sort_by(|&a, &b| score(b).total_cmp(&score(a)));
+        let permuted = DMatrix::from_fn(n, n, |i, j| m[(i, order[j])]);
+        let q = permuted.qr().q();
+        let qinv = linalg::inverse(&IMatrix::from_f64(&q)).ok()?;
+        let rr = vadd(&qinv.mul(ab).mul_vec(r), &qinv.mul_vec(err));
+        rr.iter().all(|x| x.is_bounded()).then_some((q, rr))
+    }
+}
+
+/// A box `E ⊇ φ([0, h], x)` for every `x ∈ x0` (Picard iteration with inflation), or `None`.
+pub fn apriori<F: IntervalField>(field: &F, x0: &[Interval], h: f64) -> R<Option<IVec>> {
+    let tt = Interval::new(0.0, h);
+    let mut e = vadd(x0, &vscale(tt, &field.eval(x0)?));
+    for _ in 0..12 {
+        let infl: IVec = e
+            .iter()
+            .map(|x| x.inflate(0.1 * x.width() + 1e-15 * (1.0 + x.mag())))
+            .collect();
+        let cand = vadd(x0, &vscale(tt, &field.eval(&infl)?));
+        if vsubset(&cand, &infl) {
+            return Ok(Some(cand));
+        }
+        e = vhull(&infl, &cand);
+        if !e.iter().all(|x| x.is_bounded()) {
+            return Ok(None);
+        }
+    }
+    Ok(None)
+}
+
+/// `W ⊇ {V(s) : s ∈ [0, h]}` for every solution of `V' = M(s) V`, `V(0) = I`, `M(s) ∈ m`.
+fn apriori_variational(m: &IMatrix, h: f64) -> Option<IMatrix> {
+    let n = m.rows();
+    let tt = Interval::new(0.0, h);
+    let id = IMatrix::identity(n);
+    let tm = m.scale(tt);
+    let mut w = id.add(&tm);
+    for _ in 0..12 {
+        let infl = IMatrix::from_fn(n, n, |i, j| {
+            let x = w[(i, j)];
+            x.inflate(0.1 * x.width() + 1e-15 * (1.0 + x.mag()))
+        });
+        let cand = id.add(&tm.mul(&infl));
+        let ok = (0..n).all(|i| (0..n).all(|j| cand[(i, j)].subset(infl[(i, j)])));
+        if ok {
+            return Some(cand);
+        }
+        w = IMatrix::from_fn(n, n, |i, j| infl[(i, j)].hull(cand[(i, j)]));
+        if !(0..n).all(|i| (0..n).all(|j| w[(i, j)].is_bounded())) {
+            return None;
+        }
+    }
+    None
+}
+
+/// `φ(τ, x)` for τ ≥ 0, with `e` an a-priori box of the trajectory from `x` over
+/// `[0, τ.hi]`: with `D²f` available,
+/// `x + τ f(x) + τ²/2 · Df(x) f(x) + τ³/6 · (D²f(e)[f(e), f(e)] + Df(e) Df(e) f(e))`
+/// (the third derivative is `D²f[f, f] + Df Df f`), else `x + τ f(x) + τ²/2 · Df(e) f(e)`.
+fn taylor_point<F: IntervalField>(
+    field: &F,
+    x: &[Interval],
+    tau: Interval,
+    e: &[Interval],
+) -> R<IVec> {
+    let fx = field.eval(x)?;
+    let fe = field.eval(e)?;
+    let dfe = field.jacobian(e)?;
+    let half_t2 = tau.sqr() * 0.5;
+    let base = vadd(x, &vscale(tau, &fx));
+    match field.second_derivative(e, &fe, &fe) {
+        Some(d2) => {
+            let d2 = d2?;
+            let ddx = field.jacobian(x)?.mul_vec(&fx);
+            let dddx = vadd(&d2, &dfe.mul_vec(&dfe.mul_vec(&fe)));
+            let t3_6 = tau.powi(3)?.checked_div(Interval::point(6.0))?;
+            Ok(vadd(
+                &vadd(&base, &vscale(half_t2, &ddx)),
+                &vscale(t3_6, &dddx),
+            ))
+        }
+        None => {
+            let ddx = dfe.mul_vec(&fe);
+            Ok(vadd(&base, &vscale(half_t2, &ddx)))
+        }
+    }
+}
+
+/// An interval matrix containing `Dφ(τ, y)` for all `τ ∈ tau ⊆ [0, h]`, `y ∈ hull`, where
+/// `e ⊇ φ([0, h], hull)` and `w ⊇ Dφ([0, h], hull)`. With `D²f` available (order 2):
+/// `I + τ Df(hull) + τ²/2 · (D²f(e)[f(e), W] + Df(e) Df(e) W)` (`V'' = D²f[f, V] + Df Df V`),
+/// else `I + τ · Df(e) W` (`V' = Df V`).
+fn flow_jacobian<F: IntervalField>(
+    field: &F,
+    hull: &[Interval],
+    e: &[Interval],
+    m_e: &IMatrix,
+    w: &IMatrix,
+    tau: Interval,
+) -> R<IMatrix> {
+    let n = hull.len();
+    let id = IMatrix::identity(n);
+    let fe = field.eval(e)?;
+    let mut d2 = IMatrix::zeros(n, n);
+    for k in 0..n {
+        match field.second_derivative(e, &fe, &w.col(k)) {
+            Some(col) => {
+                let col = col?;
+                for i in 0..n {
+                    d2[(i, k)] = col[i];
+                }
+            }
+            None => return Ok(id.add(&m_e.mul(w).scale(tau))),
+        }
+    }
+    let vdd = d2.add(&m_e.mul(&m_e.mul(w)));
+    let m_hull = field.jacobian(hull)?;
+    Ok(id.add(&m_hull.scale(tau)).add(&vdd.scale(tau.sqr() * 0.5)))
+}
+
+/// One step of size `h`: the new set, the Jacobian enclosure `J ∋ Dφ(h, y)` (y ∈ hull X),
+/// or `None` if no a-priori enclosure exists at this `h`.
+fn lohner_step<F: IntervalField>(
+    field: &F,
+    set: &LohnerSet,
+    h: f64,
+    known_e: Option<IVec>,
+) -> R<Option<(LohnerSet, IMatrix)>> {
+    let e = match known_e {
+        Some(e) => e,
+        None => match apriori(field, &set.hull(), h)? {
+            Some(e) => e,
+            None => return Ok(None),
+        },
+    };
+    let xc = vpoint(&set.center);
+    let Some(ec) = apriori(field, &xc, h)? else {
+        return Ok(None);
+    };
+    let hi = Interval::point(h);
+    let y = taylor_point(field, &xc, hi, &ec)?;
+    let m = field.jacobian(&e)?;
+    let Some(w) = apriori_variational(&m, h) else {
+        return Ok(None);
+    };
+    let j = flow_jacobian(field, &set.hull(), &e, &m, &w, hi)?;
+    Ok(Some((set.push(&y, &j)?, j)))
+}
+
+/// Enclosure of the flow of a box over `[0, t_end]` (no events), with the accumulated
+/// Jacobian enclosure. Steps are `min(h_max, remaining)`; dyadic `h_max` and `t_end` keep
+/// the step times exact.
+pub fn integrate<F: IntervalField>(
+    field: &F,
+    z: &[Interval],
+    t_end: f64,
+    opts: &FlowOptions,
+) -> Result<(LohnerSet, IMatrix, Interval), FlowError> {
+    let mut set = LohnerSet::from_box(z);
+    let mut jac = IMatrix::identity(z.len());
+    let mut t = Interval::ZERO;
+    let mut h = opts.h_init.min(opts.h_max);
+    let mut steps = 0;
+    while t.lo() < t_end {
+        steps += 1;
+        if steps > opts.max_steps {
+            return Err(FlowError::TooManySteps { t: t.mid(), steps });
+        }
+        let hh = h.min(t_end - t.mid());
+        match lohner_step(field, &set, hh, None)? {
+            Some((s, j)) => {
+                set = s;
+                jac = j.mul(&jac);
+                t += Interval::point(hh);
+                h = (2.0 * h).min(opts.h_max);
+                if t.mid() >= t_end {
+                    break;
+                }
+            }
+            None => {
+                h *= 0.5;
+                if h < opts.h_min {
+                    return Err(FlowError::StepTooSmall {
+                        t: t.mid(),
+                        h_min: opts.h_min,
+                    });
+                }
+            }
+        }
+    }
+    Ok((set, jac, t))
+}
+
+/// The enclosure of a stride `P(Z)`.
+#[derive(Clone, Debug)]
+pub struct StrideEnclosure {
+    /// `P(Z)` in Lohner form (after the reset).
+    pub set: LohnerSet,
+    /// Its interval hull.
+    pub hull: IVec,
+    /// The hull of the states on the event surface, before the reset.
+    pub pre_reset: IVec,
+    /// Contains `DP(z)` for every `z ∈ Z`.
+    pub jacobian: IMatrix,
+    /// Contains the event time of every trajectory from `Z`.
+    pub time: Interval,
+    /// Contains `dg/dt` at the crossing of every trajectory.
+    pub dgdt: Interval,
+    /// Validated steps taken (including the event step).
+    pub steps: usize,
+}
+
+/// What [`try_event`] found.
+enum EventTry {
+    /// All of the set crosses within the step: post-event set, `DP` factor, times.
+    Done(Box<(LohnerSet, IMatrix, Interval, Interval, IVec)>),
+    /// Not transversal on the a-priori box of this step.
+    NotTransversal(Interval),
+    /// Transversal, but the crossing times `T` are not all `≤ H`.
+    NotAll(Interval),
+    /// No a-priori enclosure for this `H`.
+    NoApriori,
+    /// The hull of the set is not strictly before the surface (`g(hull) = …`).
+    Straddles(Interval),
+}
+
+fn try_event<F: IntervalField, G: EventFunction>(
+    field: &F,
+    event: &G,
+    set: &LohnerSet,
+    big_h: f64,
+) -> R<EventTry> {
+    let hull = set.hull();
+    let gx = event.eval(&hull)?;
+    if !(gx.hi() < 0.0) {
+        return Ok(EventTry::Straddles(gx));
+    }
+    let Some(mut e) = apriori(field, &hull, big_h)? else {
+        return Ok(EventTry::NoApriori);
+    };
+    let mut dgdt = vdot(&event.gradient(&e)?, &field.eval(&e)?);
+    if !(dgdt.lo() > 0.0) {
+        return Ok(EventTry::NotTransversal(dgdt));
+    }
+    let t_all = (-gx).checked_div(dgdt)?;
+    if t_all.hi() > big_h {
+        return Ok(EventTry::NotAll(t_all));
+    }
+    // Every trajectory crosses once in T ⊆ [0, T.hi]: tighten on [0, T.hi].
+    let mut h_eff = t_all.hi();
+    let mut t_cross = t_all
+        .intersect(Interval::new(0.0, big_h))
+        .expect("T ⊆ [0, H]");
+    if let Some(e2) = apriori(field, &hull, h_eff)? {
+        let d2 = vdot(&event.gradient(&e2)?, &field.eval(&e2)?);
+        if d2.lo() > 0.0 {
+            let d2 = d2.intersect(dgdt).unwrap_or(d2);
+            e = e2;
+            dgdt = d2;
+            t_cross = (-gx)
+                .checked_div(dgdt)?
+                .intersect(t_cross)
+                .expect("both contain the crossing times");
+        }
+    }
+    h_eff = h_eff.max(t_cross.hi());
+    // The centre: crossing time T̂ by interval Newton on τ ↦ g(φ(τ, x̂)).
+    let xc = vpoint(&set.center);
+    let ec = apriori(field, &xc, h_eff)?.unwrap_or_else(|| e.clone());
+    let dc = vdot(&event.gradient(&ec)?, &field.eval(&ec)?)
+        .intersect(dgdt)
+        .unwrap_or(dgdt);
+    let gc = event.eval(&xc)?;
+    let mut tc = (-gc).checked_div(dc)?.intersect(t_cross).unwrap_or(t_cross);
+    for _ in 0..4 {
+        let tm = Interval::point(tc.mid());
+        let phi_m = taylor_point(field, &xc, tm, &ec)?;
+        let g_m = event.eval(&phi_m)?;
+        let next = tm - g_m.checked_div(dc)?;
+        match next.intersect(tc) {
+            Some(n) if n != tc => tc = n,
+            Some(_) => break,
+            None => break, // cannot happen in exact arithmetic; keep tc (still valid)
+        }
+    }
+    let y = taylor_point(field, &xc, tc, &ec)?;
+    // Derivative of the event map over the hull: (I − f ∇gᵀ / D)(I + T·Df(E)·W).
+    let n = set.dim();
+    let m = field.jacobian(&e)?;
+    let Some(w) = apriori_variational(&m, h_eff) else {
+        return Ok(EventTry::NoApriori);
+    };
+    let j_t = flow_jacobian(field, &hull, &e, &m, &w, t_cross)?;
+    // The states at the crossing: φ(T, hull) ⊆ hull + T f(hull) + T²/2 · Df(E) f(E), ∩ E.
+    let fe_all = field.eval(&e)?;
+    let cross = vadd(
+        &vadd(&hull, &vscale(t_cross, &field.eval(&hull)?)),
+        &vscale(t_cross.sqr() * 0.5, &m.mul_vec(&fe_all)),
+    );
+    let cross = linalg::vintersect(&cross, &e).unwrap_or_else(|| e.clone());
+    let fe = field.eval(&cross)?;
+    let ge = event.gradient(&cross)?;
+    let d_cross = vdot(&ge, &fe).intersect(dgdt).unwrap_or(dgdt);
+    let mut proj = IMatrix::identity(n);
+    for i in 0..n {
+        for k in 0..n {
+            proj[(i, k)] -= (fe[i] * ge[k]).checked_div(d_cross)?;
+        }
+    }
+    let dp = proj.mul(&j_t);
+    let out = set.push(&y, &dp)?;
+    // Crossing times in mean-value form: τ(x) ∈ T̂ − (∇g(E)ᵀ J_T / D)(x − x̂).
+    let mut dtau = IMatrix::zeros(1, n);
+    for k in 0..n {
+        let col: IVec = (0..n).map(|i| j_t[(i, k)]).collect();
+        dtau[(0, k)] = -vdot(&ge, &col).checked_div(d_cross)?;
+    }
+    let t_mv = tc + set.apply(&dtau)[0];
+    let t_all = t_mv.intersect(t_cross).unwrap_or(t_cross);
+    Ok(EventTry::Done(Box::new((out, dp, t_all, d_cross, e))))
+}
+
+/// Enclose the stride map `P = Δ ∘ (flow until g = 0)` over the box `z`.
+///
+/// `g(z) < 0` is required on all of `z`; the event is the first upward crossing of
+/// `g = 0`. Returns the enclosure of `P(z)`, its Jacobian enclosure, and the crossing
+/// time enclosure.
+pub fn stride<F: IntervalField, G: EventFunction, D: IntervalMap>(
+    field: &F,
+    event: &G,
+    reset: &D,
+    z: &[Interval],
+    opts: &FlowOptions,
+) -> Result<StrideEnclosure, FlowError> {
+    let n = z.len();
+    if field.dim() != n {
+        return Err(
+            IntervalError::Dimension(format!("field dim {} vs box {}", field.dim(), n)).into(),
+        );
+    }
+    let g0 = event.eval(z)?;
+    if !(g0.hi() < 0.0) {
+        return Err(FlowError::NotBeforeSurface { g: g0 });
+    }
+    let mut set = LohnerSet::from_box(z);
+    let mut jac = IMatrix::identity(n);
+    let mut t = Interval::ZERO;
+    let mut h = opts.h_init.min(opts.h_max);
+    let mut steps = 0usize;
+    loop {
+        steps += 1;
+        if steps > opts.max_steps {
+            return Err(FlowError::TooManySteps { t: t.mid(), steps });
+        }
+        if t.lo() > opts.t_max {
+            return Err(FlowError::NoEvent { t_max: opts.t_max });
+        }
+        let hull = set.hull();
+        if !hull.iter().all(|x| x.is_bounded()) {
+            return Err(FlowError::NonFinite { t: t.mid() });
+        }
+        let Some(e) = apriori(field, &hull, h)? else {
+            h *= 0.5;
+            if h < opts.h_min {
+                return Err(FlowError::StepTooSmall {
+                    t: t.mid(),
+                    h_min: opts.h_min,
+                });
+            }
+            continue;
+        };
+        let ge = event.eval(&e)?;
+        let advance = |s: f64,
+                       known: Option<IVec>,
+                       set: &mut LohnerSet,
+                       jac: &mut IMatrix,
+                       t: &mut Interval|
+         -> R<bool> {
+            match lohner_step(field, set, s, known)? {
+                Some((ns, j)) => {
+                    *set = ns;
+                    *jac = j.mul(jac);
+                    *t += Interval::point(s);
+                    Ok(true)
+                }
+                None => Ok(false),
+            }
+        };
+        if ge.hi() < 0.0 {
+            // No trajectory reaches the surface during [0, h].
+            if !advance(h, Some(e), &mut set, &mut jac, &mut t)? {
+                h *= 0.5;
+                continue;
+            }
+            h = (2.0 * h).min(opts.h_max);
+            continue;
+        }
+        match try_event(field, event, &set, h)? {
+            EventTry::Done(b) => {
+                let (ev, dp, tc, dgdt, _e) = *b;
+                return finish(reset, ev, dp.mul(&jac), t + tc, dgdt, steps);
+            }
+            EventTry::NotTransversal(d) => {
+                h *= 0.5;
+                if h < opts.h_min {
+                    return Err(FlowError::NotTransversal {
+                        t: t.mid(),
+                        dgdt: d,
+                    });
+                }
+            }
+            EventTry::Straddles(g) => {
+                return Err(FlowError::EventUnresolved {
+                    t: t.mid(),
+                    times: g,
+                });
+            }
+            EventTry::NoApriori => {
+                h *= 0.5;
+                if h < opts.h_min {
+                    return Err(FlowError::StepTooSmall {
+                        t: t.mid(),
+                        h_min: opts.h_min,
+                    });
+                }
+            }
+            EventTry::NotAll(times) => {
+                // Try one event step long enough for all crossings.
+                let big = (times.hi() * 1.01).max(h);
+                if let EventTry::Done(b) = try_event(field, event, &set, big)? {
+                    let (ev, dp, tc, dgdt, _e) = *b;
+                    return finish(reset, ev, dp.mul(&jac), t + tc, dgdt, steps);
+                }
+                // Otherwise move towards the surface, keeping all of the set before it.
+                let s = (0.5 * times.lo()).min(h);
+                if s < opts.h_min {
+                    return Err(FlowError::EventUnresolved { t: t.mid(), times });
+                }
+                let mut trial = set.clone();
+                let mut tj = jac.clone();
+                let mut tt = t;
+                if !advance(s, None, &mut trial, &mut tj, &mut tt)?
+                    || !(event.eval(&trial.hull())?.hi() < 0.0)
+                {
+                    return Err(FlowError::EventUnresolved { t: t.mid(), times });
+                }
+                set = trial;
+                jac = tj;
+                t = tt;
+                h = s.max(opts.h_min);
+            }
+        }
+    }
+}
+
+/// Mean-value bound of a fit residual over a box `z` with centre `zc`:
+/// for every `z ∈ Z`, `P(z) − p(z) ∈ (P(zc) − p(zc)) + (DP(Z) − Dp(Z))·(Z − zc)`, where
+/// `p_true_c ∋ P(zc)` (e.g. [`stride`] of the point box), `p_fit_c ∋ p(zc)`, `jac_true ∋ DP(z)`
+/// and `jac_fit ∋ Dp(z)` for all `z ∈ Z`.
+pub fn mean_value_residual(
+    p_true_c: &[Interval],
+    p_fit_c: &[Interval],
+    jac_true: &IMatrix,
+    jac_fit: &IMatrix,
+    z: &[Interval],
+    zc: &[f64],
+) -> IVec {
+    let d = jac_true.sub(jac_fit);
+    vadd(&vsub(p_true_c, p_fit_c), &d.mul_vec(&vsub(z, &vpoint(zc))))
+}
+
+fn finish<D: IntervalMap>(
+    reset: &D,
+    ev: LohnerSet,
+    jac: IMatrix,
+    time: Interval,
+    dgdt: Interval,
+    steps: usize,
+) -> Result<StrideEnclosure, FlowError> {
+    let pre = ev.hull();
+    let xc = vpoint(&ev.center);
+    let y = reset.eval(&xc)?;
+    let dr = reset.jacobian(&pre)?;
+    let set = ev.push(&y, &dr)?;
+    let hull = set.hull();
+    if !hull.iter().all(|x| x.is_bounded()) || vwidth(&hull).is_nan() {
+        return Err(FlowError::NonFinite { t: time.mid() });
+    }
+    Ok(StrideEnclosure {
+        set,
+        hull,
+        pre_reset: pre,
+        jacobian: dr.mul(&jac),
+        time,
+        dgdt,
+        steps,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Harmonic oscillator x' = v, v' = −x: φ(t) is a rotation.
+    fn oscillator() -> impl IntervalField {
+        Closures {
+            dim: 2,
+            f: |x: &[Interval]| Ok(vec![x[1], -x[0]]),
+            df: |_x: &[Interval]| {
+                let mut m = IMatrix::zeros(2, 2);
+                m[(0, 1)] = Interval::ONE;
+                m[(1, 0)] = -Interval::ONE;
+                Ok(m)
+            },
+        }
+    }
+
+    #[test]
+    fn apriori_box_contains_the_flow() {
+        let f = oscillator();
+        let x0 = vec![Interval::new(0.9, 1.1), Interval::new(-0.1, 0.1)];
+        let e = apriori(&f, &x0, 0.1).unwrap().expect("small step");
+        for k in 0..=10 {
+            let t = 0.01 * k as f64;
+            for (a, b) in [(0.9, -0.1), (1.1, 0.1), (0.9, 0.1), (1.1, -0.1)] {
+                let x = a * t.cos() + b * t.sin();
+                let v = -a * t.sin() + b * t.cos();
+                assert!(linalg::vcontains(&e, &[x, v]), "{e:?} ∌ ({x}, {v}) at {t}");
+            }
+        }
+        // A step far beyond the radius of convergence of Picard iteration fails.
+        assert!(apriori(&f, &x0, 5.0).unwrap().is_none());
+    }
+
+    #[test]
+    fn rotation_over_one_unit_contains_exact_and_is_tight() {
+        let f = oscillator();
+        let w = 1e-3;
+        let z = vec![Interval::centered(1.0, w), Interval::centered(0.0, w)];
+        let opts = FlowOptions {
+            h_init: 1.0 / 512.0,
+            h_max: 1.0 / 512.0,
+            ..FlowOptions::default()
+        };
+        let (set, jac, t) = integrate(&f, &z, 1.0, &opts).unwrap();
+        assert_eq!(t, Interval::ONE, "dyadic steps sum exactly");
+        let hull = set.hull();
+        let (c, s) = (1f64.cos(), 1f64.sin());
+        for (a, b) in [
+            (1.0 - w, -w),
+            (1.0 + w, w),
+            (1.0 - w, w),
+            (1.0 + w, -w),
+            (1.0, 0.0),
+        ] {
+            assert!(linalg::vcontains(&hull, &[a * c + b * s, -a * s + b * c]));
+        }
+        // Exact image of the square: a rotated square, hull width 2w(|c| + |s|) = 2.764e-3.
+        // Measured: 2.7705e-3, ratio 1.0025 (the first-order Jacobian enclosure costs
+        // O(h) relative width over a unit time).
+        let exact = 2.0 * w * (c.abs() + s.abs());
+        let width = vwidth(&hull);
+        assert!(width <= exact * 1.005, "width {width} vs exact {exact}");
+        let rot = DMatrix::from_row_slice(2, 2, &[c, s, -s, c]);
+        assert!(jac.contains(&rot));
+        assert!(jac.width() < 1e-2);
+    }
+}
