@@ -538,14 +538,14 @@ fn try_event<F: IntervalField, G: EventFunction>(
 ) -> R<EventTry> {
     let hull = set.hull();
     let gx = event.eval(&hull)?;
-    if !(gx.hi() < 0.0) {
+    if gx.hi() >= 0.0 {
         return Ok(EventTry::Straddles(gx));
     }
     let Some(mut e) = apriori(field, &hull, big_h)? else {
         return Ok(EventTry::NoApriori);
     };
     let mut dgdt = vdot(&event.gradient(&e)?, &field.eval(&e)?);
-    if !(dgdt.lo() > 0.0) {
+    if dgdt.lo() <= 0.0 {
         return Ok(EventTry::NotTransversal(dgdt));
     }
     let t_all = (-gx).checked_div(dgdt)?;
@@ -645,7 +645,7 @@ pub fn stride<F: IntervalField, G: EventFunction, D: IntervalMap>(
         );
     }
     let g0 = event.eval(z)?;
-    if !(g0.hi() < 0.0) {
+    if g0.hi() >= 0.0 {
         return Err(FlowError::NotBeforeSurface { g: g0 });
     }
     let mut set = LohnerSet::from_box(z);
@@ -746,7 +746,7 @@ pub fn stride<F: IntervalField, G: EventFunction, D: IntervalMap>(
                 let mut tj = jac.clone();
                 let mut tt = t;
                 if !advance(s, None, &mut trial, &mut tj, &mut tt)?
-                    || !(event.eval(&trial.hull())?.hi() < 0.0)
+                    || event.eval(&trial.hull())?.hi() >= 0.0
                 {
                     return Err(FlowError::EventUnresolved { t: t.mid(), times });
                 }

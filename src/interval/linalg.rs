@@ -264,14 +264,14 @@ pub fn solve(a: &IMatrix, b: &[Interval]) -> Result<IVec, IntervalError> {
     let z = ri.mul_vec(&vsub(b, &a.mul_vec(&xti)));
     let c = IMatrix::identity(n).sub(&ri.mul(a));
     let nc = c.norm_inf_upper();
-    if !(nc < 1.0) {
+    if nc.is_nan() || nc >= 1.0 {
         return Err(IntervalError::Singular(format!(
             "‖|I − R·A|‖∞ ≤ {nc:e} is not < 1: the interval matrix may contain a singular matrix"
         )));
     }
     // ρ ≥ ‖z‖∞ / (1 − ‖C‖∞), rounded up.
     let denom = (Interval::ONE - Interval::point(nc)).lo();
-    if !(denom > 0.0) {
+    if denom.is_nan() || denom <= 0.0 {
         return Err(IntervalError::Singular("1 − ‖C‖∞ is not positive".into()));
     }
     let rho = (Interval::point_or_inf_pub(vmag(&z)) / Interval::point(denom)).hi();

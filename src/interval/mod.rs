@@ -35,6 +35,7 @@
 
 pub mod flow;
 pub mod linalg;
+pub mod rbd;
 
 use std::fmt;
 use std::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};
@@ -45,7 +46,8 @@ pub use flow::{
 };
 pub use linalg::{IMatrix, IVec};
 
-/// A closed interval `[lo, hi]` of reals with `lo ≤ hi`, `lo < +∞`, `hi > −∞`.
+/// A closed interval `[lo, hi]` of reals with `lo ≤ hi`, `lo < +∞`, `hi > −∞`; endpoints are
+/// never NaN (constructors refuse it, and no operation produces it).
 #[derive(Clone, Copy, PartialEq)]
 pub struct Interval {
     lo: f64,
@@ -503,11 +505,11 @@ fn pow_nonneg(x: Interval, mut n: u32) -> Interval {
     let mut acc = Interval::ONE;
     while n > 0 {
         if n & 1 == 1 {
-            acc = acc * base;
+            acc *= base;
         }
         n >>= 1;
         if n > 0 {
-            base = base * base;
+            base *= base;
         }
     }
     acc
