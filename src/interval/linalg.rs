@@ -259,6 +259,11 @@ pub fn solve(a: &IMatrix, b: &[Interval]) -> Result<IVec, IntervalError> {
     // One step of floating-point iterative refinement.
     let res = &bm - &am * &xt;
     xt += &r * res;
+    if !xt.iter().all(|v| v.is_finite()) {
+        return Err(IntervalError::Singular(
+            "the approximate solution is not finite".into(),
+        ));
+    }
     let ri = IMatrix::from_f64(&r);
     let xti = vpoint(xt.as_slice());
     let z = ri.mul_vec(&vsub(b, &a.mul_vec(&xti)));
