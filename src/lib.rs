@@ -10,6 +10,7 @@ pub mod examples;
 pub mod expr;
 pub mod fit;
 pub mod guard;
+pub mod interval;
 pub mod io;
 pub mod jobs;
 pub mod library;
