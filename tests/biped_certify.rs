@@ -2,6 +2,7 @@
 //! certified; the fits stand for the true maps as well as their evidence says; the cache
 //! reproduces the samples.
 
+#[allow(dead_code)]
 mod common;
 
 use num_rational::BigRational;
@@ -302,4 +303,112 @@ fn the_builtin_model_is_recognised_under_every_lyapunov_mode_only() {
     };
     assert!(!is_builtin_model(&file, &model_hash(&file, &other)));
     assert!(!is_builtin_model(&file, ""));
+}
+
+#[test]
+fn certifying_the_biped_through_the_sampler_gives_the_built_in_claims() {
+    // The built-in biped behind the sampler protocol (examples/biped_sampler.rs), certified by
+    // the CLI from its own samples (the model hash names the sampler: no sample is shared).
+    // Its basin searches start from the entries of this binary's cold build: an entry is found
+    // only when the fitted map and fixed point are bit for bit the built-in ones, and the kernel
+    // checks every loaded certificate again — so a hit is itself evidence that the sampled path
+    // fits the same maps; any difference misses, searches afresh, and shows in the claims.
+    let _ = built();
+    let exe = common::biped_sampler_example();
+    let dir = std::env::temp_dir().join(format!("safeswitch-biped-sampler-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(dir.join("cache")).unwrap();
+    let mut copied = 0;
+    for entry in std::fs::read_dir(cache_dir()).unwrap() {
+        let path = entry.unwrap().path();
+        let text = std::fs::read(&path).unwrap_or_default();
+        if String::from_utf8_lossy(&text).contains("\"safeswitch-basin-cache-1\"") {
+            std::fs::write(dir.join("cache").join(path.file_name().unwrap()), &text).unwrap();
+            copied += 1;
+        }
+    }
+    assert!(copied > 0, "the build stored no basin searches");
+    let out = dir.join("cert.json");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_safeswitch"))
+        .args(["certify", "--sampler"])
+        .arg(format!("'{}'", exe.display()))
+        .args(["--library", "examples/biped-sampler.toml", "--out"])
+        .arg(&out)
+        .env("SAFESWITCH_CACHE", dir.join("cache"))
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let fresh = common::verify_out(&out);
+    let basin_entries = std::fs::read_dir(dir.join("cache"))
+        .unwrap()
+        .filter(|e| {
+            let text = std::fs::read(e.as_ref().unwrap().path()).unwrap_or_default();
+            String::from_utf8_lossy(&text).contains("\"safeswitch-basin-cache-1\"")
+        })
+        .count();
+    if common::same_simd_path() {
+        // every basin search of every growth step was found: the sampled path fitted the
+        // built-in maps bit for bit (a miss would have stored a new entry)
+        assert_eq!(
+            basin_entries, copied,
+            "basin searches that missed the cache"
+        );
+    }
+    let reference = common::verify_out(std::path::Path::new("certificates/biped3d.json"));
+    if common::same_simd_path() {
+        // the same samples, fits, SoS and bounds: the same exact numbers
+        assert_eq!(fresh.names, reference.names);
+        assert_eq!(fresh.levels, reference.levels, "basin levels");
+        assert_eq!(
+            (
+                &fresh.decay,
+                &fresh.kappa,
+                &fresh.omega,
+                &fresh.mu,
+                &fresh.r_star,
+                &fresh.epsilon,
+                &fresh.delta
+            ),
+            (
+                &reference.decay,
+                &reference.kappa,
+                &reference.omega,
+                &reference.mu,
+                &reference.r_star,
+                &reference.epsilon,
+                &reference.delta
+            ),
+            "λ, κ, ω, μ, r*, ε, δ"
+        );
+        assert_eq!(
+            (fresh.n0, fresh.na_num, fresh.na_den),
+            (reference.n0, reference.na_num, reference.na_den)
+        );
+    } else {
+        common::claims_agree(&reference, &fresh).unwrap();
+    }
+    // the force class needs force profiles, which the protocol does not carry
+    assert!(fresh.force.is_none() && reference.force.is_some());
+    // the input probe (±5 N along x and y at z*) against the built-in force sensitivity S_p
+    // (per N·s over 8 directions at 5 N): |Δρ|/|w| ≤ S_p·T, and not much below it
+    let ours = common::payload(&out);
+    let theirs = common::payload(std::path::Path::new("certificates/biped3d.json"));
+    let num = |v: &serde_json::Value| v.as_str().unwrap().parse::<f64>().unwrap();
+    for k in 0..3 {
+        let e = &ours["evidence"]["primitives"][k];
+        let g = &theirs["evidence"]["gaits"][k];
+        assert_eq!(e["input_probes_fell"].as_u64(), Some(0), "{e}");
+        let mine = num(&e["input_sensitivity"]);
+        let builtin = num(&g["force_sensitivity"]) * num(&g["stride_time"]);
+        assert!(
+            mine <= builtin * 1.0001 && mine >= 0.5 * builtin,
+            "{}: probe {mine:.4e} against the built-in S·T = {builtin:.4e}",
+            g["name"]
+        );
+    }
 }

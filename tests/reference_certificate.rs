@@ -2,6 +2,7 @@
 //! library again reproduces its payload byte for byte (the producer is deterministic) on the
 //! reference SIMD path, its claims within 1e-6 elsewhere (see `tests/common`).
 
+#[allow(dead_code)]
 mod common;
 
 use base64::Engine;

@@ -5,8 +5,9 @@
 //!   `--sampler-timeout`, answers with the wrong dimension, speaks another protocol) gets a
 //!   clear error naming what went wrong, a non-zero exit, and no output file;
 //! - the built-in biped behind the protocol (`examples/biped_sampler.rs`) answers bit for bit
-//!   what the in-process stride map computes, and certifying through it gives the built-in
-//!   certificate's claims (κ, ω, μ, r*, N̄0, N̄a, δ, λ, ε and every level);
+//!   what the in-process stride map computes (certifying through it gives the built-in
+//!   certificate's claims: `tests/biped_certify.rs`, which shares its built library's basin
+//!   searches with that run);
 //! - the Python simplest walker (`examples/simplest_walker_sampler.py`) certifies when
 //!   `python3` is present;
 //! - `--samples` certifies from rows, refuses rows that fell, and the cache key (the model hash)
@@ -397,37 +398,12 @@ fn certify_from_rows_and_refuse_rows_that_fell() {
     assert_refused(&o, &dir, &["rows.jsonl:1", "non-finite"]);
 }
 
-/// `target/<profile>/examples/biped_sampler`, built with cargo when this test target was built
-/// alone (`cargo test --test sampler` does not build the examples).
-fn biped_sampler_example() -> PathBuf {
-    let exe = std::env::current_exe().unwrap();
-    let profile_dir = exe.parent().unwrap().parent().unwrap();
-    let path = profile_dir
-        .join("examples")
-        .join(format!("biped_sampler{}", std::env::consts::EXE_SUFFIX));
-    if !path.exists() {
-        let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-        let release = profile_dir.file_name().is_some_and(|n| n == "release");
-        let mut cmd = Command::new(cargo);
-        cmd.args(["build", "--example", "biped_sampler"]);
-        if release {
-            cmd.arg("--release");
-        }
-        if let Some(target) = profile_dir.parent() {
-            cmd.env("CARGO_TARGET_DIR", target);
-        }
-        let status = cmd.status().expect("cargo runs");
-        assert!(status.success(), "building examples/biped_sampler failed");
-    }
-    path
-}
-
 #[test]
 fn the_biped_sampler_answers_bit_for_bit_what_the_stride_map_computes() {
     use safeswitch::biped::library::{BipedLibrarySettings, step_options};
     use safeswitch::biped::{Biped, GaitFile};
     use safeswitch::sampler::{Answer, Sampler};
-    let exe = biped_sampler_example();
+    let exe = common::biped_sampler_example();
     let sampler = Sampler::start(
         &format!("'{}'", exe.display()),
         2,
@@ -468,103 +444,6 @@ fn the_biped_sampler_answers_bit_for_bit_what_the_stride_map_computes() {
     assert!(sampler.health().is_err());
 }
 
-fn verify_out(out: &Path) -> safeswitch_kernel::VerifiedClaims {
-    let env = std::fs::read(out).unwrap();
-    let key = safeswitch_kernel::envelope::parse_public_key(
-        &std::fs::read_to_string(out.with_extension("pub")).unwrap(),
-    )
-    .unwrap();
-    safeswitch_kernel::verify::verify_envelope(&env, &key, &safeswitch_kernel::Limits::default())
-        .unwrap()
-        .claims
-}
-
-#[test]
-fn certifying_the_biped_through_the_sampler_gives_the_built_in_claims() {
-    let exe = biped_sampler_example();
-    let dir = temp_dir("biped");
-    let out = dir.join("cert.json");
-    let o = Command::new(bin())
-        .args(["certify", "--sampler"])
-        .arg(format!("'{}'", exe.display()))
-        .args(["--library", "examples/biped-sampler.toml", "--out"])
-        .arg(&out)
-        .env("SAFESWITCH_CACHE", dir.join("cache"))
-        .output()
-        .unwrap();
-    let stdout = String::from_utf8_lossy(&o.stdout);
-    assert!(
-        o.status.success(),
-        "{stdout}{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    let fresh = verify_out(&out);
-    let reference = verify_out(Path::new("certificates/biped3d.json"));
-    if common::same_simd_path() {
-        // the same samples, fits, SoS and bounds: the same exact numbers
-        assert_eq!(fresh.names, reference.names);
-        assert_eq!(fresh.levels, reference.levels, "basin levels");
-        assert_eq!(
-            (
-                &fresh.decay,
-                &fresh.kappa,
-                &fresh.omega,
-                &fresh.mu,
-                &fresh.r_star,
-                &fresh.epsilon,
-                &fresh.delta
-            ),
-            (
-                &reference.decay,
-                &reference.kappa,
-                &reference.omega,
-                &reference.mu,
-                &reference.r_star,
-                &reference.epsilon,
-                &reference.delta
-            ),
-            "λ, κ, ω, μ, r*, ε, δ"
-        );
-        assert_eq!(
-            (fresh.n0, fresh.na_num, fresh.na_den),
-            (reference.n0, reference.na_num, reference.na_den)
-        );
-    } else {
-        common::claims_agree(&reference, &fresh).unwrap();
-    }
-    // the force class needs force profiles, which the protocol does not carry
-    assert!(fresh.force.is_none() && reference.force.is_some());
-    // the input probe (±5 N along x and y at z*) against the built-in force sensitivity S_p
-    // (per N·s over 8 directions at 5 N): |Δρ|/|w| ≤ S_p·T, and not much below it
-    let ours = payload(&out);
-    let theirs = payload(Path::new("certificates/biped3d.json"));
-    let num = |v: &serde_json::Value| v.as_str().unwrap().parse::<f64>().unwrap();
-    for k in 0..3 {
-        let e = &ours["evidence"]["primitives"][k];
-        let g = &theirs["evidence"]["gaits"][k];
-        assert_eq!(e["input_probes_fell"].as_u64(), Some(0), "{e}");
-        let mine = num(&e["input_sensitivity"]);
-        let builtin = num(&g["force_sensitivity"]) * num(&g["stride_time"]);
-        assert!(
-            mine <= builtin * 1.0001 && mine >= 0.5 * builtin,
-            "{}: probe {mine:.4e} against the built-in S·T = {builtin:.4e}",
-            g["name"]
-        );
-    }
-}
-
-/// The certificate body of a signed envelope.
-fn payload(path: &Path) -> serde_json::Value {
-    use base64::Engine;
-    let doc: serde_json::Value = serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap();
-    serde_json::from_slice(
-        &base64::engine::general_purpose::STANDARD
-            .decode(doc["payload"].as_str().unwrap())
-            .unwrap(),
-    )
-    .unwrap()
-}
-
 #[test]
 fn the_python_simplest_walker_certifies_when_python3_is_present() {
     let python = Command::new("python3").arg("--version").output();
@@ -593,7 +472,7 @@ fn the_python_simplest_walker_certifies_when_python3_is_present() {
         "{stdout}{}",
         String::from_utf8_lossy(&o.stderr)
     );
-    let claims = verify_out(&out);
+    let claims = common::verify_out(&out);
     assert_eq!(claims.names, ["ramp-9000", "ramp-9005"]);
     assert!(claims.n0 >= 1, "a chatter bound: N̄0 = {}", claims.n0);
     // the passive walker's basins are small: a long (but finite) dwell time
@@ -621,7 +500,7 @@ fn the_python_simplest_walker_certifies_when_python3_is_present() {
     let again = String::from_utf8_lossy(&o.stdout);
     assert!(o.status.success(), "{again}");
     assert!(again.contains("2 from the cache"), "{again}");
-    assert_eq!(verify_out(&out).delta, claims.delta);
+    assert_eq!(common::verify_out(&out).delta, claims.delta);
 }
 
 #[test]

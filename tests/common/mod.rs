@@ -3,6 +3,8 @@
 
 use safeswitch::rational::to_f64;
 use safeswitch_kernel::VerifiedClaims;
+use std::path::{Path, PathBuf};
+use std::process::Command;
 
 /// Whether this machine runs the producer's floating point as the reference machine did: faer
 /// and clarabel dispatch their SIMD kernels at run time (pulp), and the highest path compiled in
@@ -79,4 +81,53 @@ pub fn claims_agree(reference: &VerifiedClaims, fresh: &VerifiedClaims) -> Resul
         close("a level", a, b)?;
     }
     Ok(())
+}
+
+/// `target/<profile>/examples/biped_sampler`, built with cargo when this test target was built
+/// alone (`cargo test --test sampler` does not build the examples).
+pub fn biped_sampler_example() -> PathBuf {
+    let exe = std::env::current_exe().unwrap();
+    let profile_dir = exe.parent().unwrap().parent().unwrap();
+    let path = profile_dir
+        .join("examples")
+        .join(format!("biped_sampler{}", std::env::consts::EXE_SUFFIX));
+    if !path.exists() {
+        let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+        let release = profile_dir.file_name().is_some_and(|n| n == "release");
+        let mut cmd = Command::new(cargo);
+        cmd.args(["build", "--example", "biped_sampler"]);
+        if release {
+            cmd.arg("--release");
+        }
+        if let Some(target) = profile_dir.parent() {
+            cmd.env("CARGO_TARGET_DIR", target);
+        }
+        let status = cmd.status().expect("cargo runs");
+        assert!(status.success(), "building examples/biped_sampler failed");
+    }
+    path
+}
+
+/// The verified claims of a certificate with its `.pub` beside it.
+pub fn verify_out(out: &Path) -> safeswitch_kernel::VerifiedClaims {
+    let env = std::fs::read(out).unwrap();
+    let key = safeswitch_kernel::envelope::parse_public_key(
+        &std::fs::read_to_string(out.with_extension("pub")).unwrap(),
+    )
+    .unwrap();
+    safeswitch_kernel::verify::verify_envelope(&env, &key, &safeswitch_kernel::Limits::default())
+        .unwrap()
+        .claims
+}
+
+/// The certificate body of a signed envelope.
+pub fn payload(path: &Path) -> serde_json::Value {
+    use base64::Engine;
+    let doc: serde_json::Value = serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap();
+    serde_json::from_slice(
+        &base64::engine::general_purpose::STANDARD
+            .decode(doc["payload"].as_str().unwrap())
+            .unwrap(),
+    )
+    .unwrap()
 }
