@@ -294,3 +294,36 @@ fn each_basin_is_checked() {
         .pop();
     assert_ne!(failure(&dim).0, "accepted");
 }
+
+#[test]
+fn the_power_size_limits() {
+    // check_power_size refuses x^k when bits(x)·k > 16·max_bits (65,536 by default) before
+    // computing it. μ = 2^127 + 1 (128 bits) with N̄a = 111/1 ((ε/λ)^111 = (20/9)^111 ≥ μ) passes
+    // steps 5–7; then N̄0 = 512 is exactly at the size limit (128·512 = 65,536: computed, and
+    // refused by the obligation itself), N̄0 = 513 just past it (refused as too large to
+    // compute).
+    let b = demo();
+    let mu = (BigInt::one() << 127u32) + BigInt::one();
+    let mut big_mu = set(&b, "/mu", Value::String(mu.to_string()));
+    big_mu["na"]["num"] = Value::from(111);
+    big_mu["na"]["den"] = Value::from(1);
+    refused(&set(&big_mu, "/n0", Value::from(512)), "range", "N̄0 and δ");
+    refused(&set(&big_mu, "/n0", Value::from(513)), "limit", "N̄0");
+    refused(&set(&big_mu, "/n0", Value::from(1000)), "limit", "N̄0");
+    accepted(&set(&big_mu, "/n0", Value::from(0)));
+    // N̄a = a/b: μ (20 bits) to the power b = 3276 is within the limit (65,520 bits) and the
+    // certificate with N̄a = 2300/3276 ≥ ln μ / ln(ε/λ) = 0.6987 is accepted; b = 3277 (65,540)
+    // is refused before computing μ^b, and so is a = 13108 for ε/λ = 20/9 (5 bits: 65,540)
+    assert_eq!(get(&b, "/mu").numer().bits(), 20);
+    let mut na = set(&b, "/na/num", Value::from(2300));
+    na["na"]["den"] = Value::from(3276);
+    accepted(&na);
+    na["na"]["num"] = Value::from(2301);
+    na["na"]["den"] = Value::from(3277);
+    refused(&na, "limit", "N̄a");
+    let mut na = set(&b, "/na/num", Value::from(13107));
+    na["na"]["den"] = Value::from(1);
+    accepted(&na);
+    na["na"]["num"] = Value::from(13108);
+    refused(&na, "limit", "N̄a");
+}
