@@ -213,3 +213,33 @@ fn canonical_json_refuses_nesting_past_its_depth() {
         Err(CanonError::TooDeep { .. })
     ));
 }
+
+#[test]
+fn every_forbidden_character_is_printed_escaped() {
+    use safeswitch_kernel::body::{escape_forbidden, is_forbidden_char};
+    // 65 control characters (C0, DEL, C1), U+2028/U+2029, U+202A–U+202E, U+2066–U+2069
+    let forbidden: Vec<char> = (0..=0x10FFFFu32)
+        .filter_map(char::from_u32)
+        .filter(|&c| is_forbidden_char(c))
+        .collect();
+    assert_eq!(forbidden.len(), 65 + 2 + 5 + 4);
+    for &c in &forbidden {
+        let shown = escape_forbidden(&format!("a{c}b"));
+        assert!(
+            shown.starts_with("a\\") && shown.ends_with('b'),
+            "{:x}: {shown:?}",
+            c as u32
+        );
+        assert!(
+            !shown.chars().any(is_forbidden_char),
+            "{:x} is printed raw: {shown:?}",
+            c as u32
+        );
+        // With this std every one of them has a multi-character escape_debug, so the
+        // escape_unicode fallback of escape_forbidden is not reached (the `> 1` → `>= 1`
+        // mutant is equivalent here; kernel/MUTANTS.md). Were that to change, the two
+        // assertions above still require the character to be escaped.
+        assert!(c.escape_debug().len() > 1, "{:x}", c as u32);
+    }
+    assert_eq!(escape_forbidden("plain ÄΩ text"), "plain ÄΩ text");
+}
