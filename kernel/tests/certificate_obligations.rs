@@ -327,3 +327,153 @@ fn the_power_size_limits() {
     na["na"]["num"] = Value::from(13108);
     refused(&na, "limit", "N̄a");
 }
+
+/// `x^k` (the test's own, not the kernel's `pow`).
+fn power(x: &Q, k: u64) -> Q {
+    (0..k).fold(Q::one(), |acc, _| acc * x)
+}
+
+/// `μ^N̄0·(ω + (ε/λ)·ᾱ(δ)/(1 − ε))` of a body, `ᾱ(δ) = max_p 2·s_p·δ + L_p·δ²`, as in
+/// `proofs/dwell-time.md`.
+fn reach(b: &Value) -> Q {
+    let delta = get(b, "/disturbance/delta");
+    let two = ratio(2, 1);
+    let alpha = (0..b["disturbance"]["sqrt_bound"].as_array().unwrap().len())
+        .map(|k| {
+            let s = get(b, &format!("/disturbance/sqrt_bound/{k}"));
+            let l = get(b, &format!("/disturbance/lambda_max/{k}"));
+            &two * s * &delta + l * &delta * &delta
+        })
+        .max()
+        .unwrap();
+    let (eps, lambda) = (get(b, "/epsilon"), get(b, "/decay"));
+    let inflation = (&eps / &lambda) * alpha / (Q::one() - &eps);
+    power(&get(b, "/mu"), b["n0"].as_u64().unwrap()) * (get(b, "/omega/value") + inflation)
+}
+
+#[test]
+fn claims_exactly_at_their_bounds_are_accepted() {
+    // Each non-strict obligation of proofs/ with equality, re-signed: accepted; the strict
+    // comparison in its place (a `<` for `≤`) would refuse it.
+    let b = demo();
+    // μ = ω/κ exactly (μκ ≥ ω)
+    let mu_min = get(&b, "/omega/value") / get(&b, "/kappa");
+    accepted(&set(&b, "/mu", text(&mu_min)));
+    // (ε/λ)^a = μ^b exactly: μ = ε/λ = 20/9 with N̄a = 1/1 (and N̄0 = 0, since μ² = 4.9 would
+    // break μ^N̄0·(ω + …) ≤ r*)
+    let ratio_el = get(&b, "/epsilon") / get(&b, "/decay");
+    assert_eq!(ratio_el, ratio(20, 9));
+    let mut na = set(&b, "/mu", text(&ratio_el));
+    na["na"]["num"] = Value::from(1);
+    na["na"]["den"] = Value::from(1);
+    na["n0"] = Value::from(0);
+    accepted(&na);
+    // and μ one part in 10⁹ above it is refused by N̄a
+    let mut na_over = set(
+        &na,
+        "/mu",
+        text(&(&ratio_el * ratio(1_000_000_001, 1_000_000_000))),
+    );
+    na_over["n0"] = Value::from(0);
+    refused(&na_over, "range", "N̄a");
+    // r* = μ^N̄0·(ω + (ε/λ)·ᾱ(δ)/(1 − ε)) exactly (a smaller r* only weakens the nesting
+    // and s_p obligations); one part in 10¹² less is refused
+    let r = reach(&b);
+    assert!(r < get(&b, "/nesting/r_star"));
+    accepted(&set(&b, "/nesting/r_star", text(&r)));
+    refused(
+        &set(
+            &b,
+            "/nesting/r_star",
+            text(&(&r * ratio(999_999_999_999, 1_000_000_000_000))),
+        ),
+        "range",
+        "N̄0 and δ",
+    );
+    // s_0² = λ·min(r*, c_0)·L_0 exactly: L_0 raised to s_0²/(λ·r*) (r* < c_0 here, so the
+    // minimum is r*; a larger L_0 keeps L·I − P ⪰ 0), δ halved to keep the N̄0 obligation
+    let (lambda, r_star) = (get(&b, "/decay"), get(&b, "/nesting/r_star"));
+    let c0 = get(&b, "/primitives/0/level");
+    assert!(r_star < c0);
+    let s0 = get(&b, "/disturbance/sqrt_bound/0");
+    let l0 = get(&b, "/disturbance/lambda_max/0");
+    let l_at = &s0 * &s0 / (&lambda * &r_star);
+    assert!(l_at > l0);
+    let mut s_eq = set(&b, "/disturbance/lambda_max/0", text(&l_at));
+    let delta = get(&b, "/disturbance/delta");
+    s_eq["disturbance"]["delta"] = text(&(&delta / ratio(2, 1)));
+    accepted(&s_eq);
+    // (a kernel taking max(r*, c_0) instead would refuse s_eq: s_0² < λ·c_0·L_0 there); s_0
+    // just short, L_0 one part in 10⁹ above, is refused
+    let mut s_low = s_eq.clone();
+    s_low["disturbance"]["lambda_max"][0] = text(&(&l_at * ratio(1_000_000_001, 1_000_000_000)));
+    refused(&s_low, "range", "disturbance bounds of primitive");
+}
+
+#[test]
+fn the_force_budget_exactly_at_delta_is_accepted() {
+    // biped3d: e + h + g1·F̄ + g2·F̄² ≤ δ; δ lowered to the budget itself (a smaller δ only
+    // eases the N̄0 obligation) is accepted, one part in 10¹² less is refused
+    let b = reference_body("biped3d");
+    let f = |k: &str| get(&b, &format!("/disturbance/force/{k}"));
+    let bound = f("bound");
+    let spent = f("residual") + f("shift") + f("gain") * &bound + f("gain2") * &bound * &bound;
+    assert!(spent < get(&b, "/disturbance/delta"));
+    let at = set(&b, "/disturbance/delta", text(&spent));
+    let claims = match verify_body(&at) {
+        Ok(v) => v.claims,
+        Err(e) => panic!("refused: {e}"),
+    };
+    assert_eq!(claims.delta, spent);
+    refused(
+        &set(
+            &b,
+            "/disturbance/delta",
+            text(&(&spent * ratio(999_999_999_999, 1_000_000_000_000))),
+        ),
+        "range",
+        "force budget",
+    );
+}
+
+#[test]
+fn the_verified_statement_names_the_class_delta_and_force() {
+    let statement = |b: &Value| match verify_body(b) {
+        Ok(v) => v.claims.statement(),
+        Err(e) => panic!("refused: {e}"),
+    };
+    let b = demo();
+    let delta = get(&b, "/disturbance/delta");
+    let s = statement(&b);
+    assert!(
+        s.contains("a switch at every stride included (ADT(N̄0, N̄a) with N̄0 = 2, N̄a = 7/10 ≤ 1"),
+        "{s}"
+    );
+    assert!(s.contains(&format!("|d| ≤ δ = {delta}")), "{s}");
+    assert!(!s.contains("force"), "{s}");
+    // N̄a = 10/10 (= 1, not in lowest terms: read as given) admits every signal
+    let mut one = set(&b, "/na/num", Value::from(10));
+    one["na"]["den"] = Value::from(10);
+    let s = statement(&one);
+    assert!(s.contains("a switch at every stride included"), "{s}");
+    assert!(s.contains("N̄0 = 2, N̄a = 10/10 ≤ 1"), "{s}");
+    // N̄a = 11/10 > 1: the dwell-time class
+    let mut above = set(&b, "/na/num", Value::from(11));
+    above["na"]["den"] = Value::from(10);
+    let s = statement(&above);
+    assert!(
+        s.contains("with chatter bound N0 ≤ 2 and average dwell time Na ≥ 11/10 strides"),
+        "{s}"
+    );
+    // δ = 0: no disturbance sentence
+    let s = statement(&set(&b, "/disturbance/delta", text(&Q::zero())));
+    assert!(!s.contains("disturbances"), "{s}");
+    assert!(
+        s.contains("keeps the state inside ∩_p int B_p forever.\n"),
+        "{s}"
+    );
+    // the biped's force sentence, with F̄ = 263/250 ≈ 1.052 N
+    let s = statement(&reference_body("biped3d"));
+    assert!(s.contains("|F(t)| ≤ F̄ = 263/250 N ≈ 1.052 N"), "{s}");
+    assert!(s.contains("β(F̄) = 214/5467·F̄ + 0·F̄²"), "{s}");
+}
