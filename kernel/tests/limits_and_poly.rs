@@ -168,3 +168,103 @@ fn polynomial_accessors() {
         )
     );
 }
+
+#[test]
+fn map_limits_at_their_boundaries() {
+    use safeswitch_kernel::check_map_limits;
+    // n = 3, degree d = 3: ρ_i = x_i³ + x_{i+1}; z* = (3/4, 5/2, 7)
+    let n = 3;
+    let map: Vec<Poly> = (0..n)
+        .map(|i| {
+            let mut cube = vec![0; n];
+            cube[i] = 3;
+            let mut lin = vec![0; n];
+            lin[(i + 1) % n] = 1;
+            Poly::from_terms(n, [(cube, Q::one()), (lin, Q::one())])
+        })
+        .collect();
+    let z = vec![
+        Q::new(BigInt::from(3), BigInt::from(4)),
+        Q::new(BigInt::from(5), BigInt::from(2)),
+        q(7),
+    ];
+    let base = Limits::default();
+    assert_eq!(check_map_limits(&map, &z, &base), Ok(()));
+    let with = |f: &dyn Fn(&mut Limits)| {
+        let mut l = base.clone();
+        f(&mut l);
+        check_map_limits(&map, &z, &l)
+    };
+    // work n²·C(n + d, n)² = 9·20² = 3600 products
+    assert_eq!(with(&|l| l.max_expansion_work = 3600), Ok(()));
+    assert!(is_limit(with(&|l| l.max_expansion_work = 3599), "map"));
+    // shift bits d·Σ(bits(num) + bits(den)) = 3·((2 + 3) + (3 + 2) + (3 + 1)) = 42
+    assert_eq!(with(&|l| l.max_bits = 42), Ok(()));
+    assert!(is_limit(with(&|l| l.max_bits = 41), "fixed point"));
+    // V∘ρ̃ expands to C(n + 2d, n) = C(9, 3) = 84 monomials
+    assert_eq!(with(&|l| l.max_expanded_terms = 84), Ok(()));
+    assert!(is_limit(with(&|l| l.max_expanded_terms = 83), "map"));
+    // dimension 1..=max_nvars
+    assert_eq!(with(&|l| l.max_nvars = 3), Ok(()));
+    assert!(is_limit(with(&|l| l.max_nvars = 2), "state"));
+    assert!(is_limit(check_map_limits(&[], &[], &base), "state"));
+    // shapes: a component missing, a component over the wrong number of variables
+    assert!(matches!(
+        check_map_limits(&map[..2], &z, &base),
+        Err(KernelError::Shape { context, .. }) if context == "map"
+    ));
+    let mut wrong = map.clone();
+    wrong[1] = Poly::var(2, 0);
+    assert!(matches!(
+        check_map_limits(&wrong, &z, &base),
+        Err(KernelError::Shape { context, .. }) if context == "map"
+    ));
+    // a fixed-point component over the bit limit
+    let mut big = z.clone();
+    big[2] = pow2(base.max_bits as u32);
+    assert!(is_limit(
+        check_map_limits(&map, &big, &base),
+        "fixed point component 2"
+    ));
+}
+
+#[test]
+fn gram_basis_degree_limit_and_lower_bounds() {
+    use safeswitch_kernel::{Gram, check_gram, check_lower_bound};
+    let l = Limits::default();
+    let d = l.max_degree;
+    // a basis monomial of degree exactly max_degree is allowed, one above is refused
+    let gram = |e: u32| Gram {
+        basis: vec![vec![e, 0]],
+        matrix: vec![vec![Q::one()]],
+    };
+    let mut x2d = vec![0; 2];
+    x2d[0] = 2 * d;
+    assert_eq!(
+        check_gram("g", &gram(d), 2, &l),
+        Ok(Poly::from_terms(2, [(x2d, Q::one())]))
+    );
+    assert!(matches!(
+        check_gram("g", &gram(d + 1), 2, &l),
+        Err(KernelError::Limit { context, .. }) if context == "g"
+    ));
+    // γ ≤ x² + 1 for γ = 1 (x² + 1 − 1 = x·1·x); γ = 2 leaves −1 unexplained, γ = 0 leaves 1
+    let p = Poly::from_terms(1, [(vec![2], Q::one()), (vec![0], Q::one())]);
+    let x = Gram {
+        basis: vec![vec![1]],
+        matrix: vec![vec![Q::one()]],
+    };
+    assert_eq!(check_lower_bound(&p, &Q::one(), &x, &l), Ok(()));
+    for gamma in [q(2), Q::zero()] {
+        assert!(matches!(
+            check_lower_bound(&p, &gamma, &x, &l),
+            Err(KernelError::IdentityMismatch { context, monomial, .. })
+                if context == "lower bound" && monomial == vec![0]
+        ));
+    }
+    // γ over the bit limit is refused before anything is expanded
+    assert!(matches!(
+        check_lower_bound(&p, &pow2(l.max_bits as u32), &x, &l),
+        Err(KernelError::Limit { context, .. }) if context == "lower bound"
+    ));
+}
