@@ -63,4 +63,54 @@ mod tests {
         assert!(admissible(&ok, 1, 3, 1) && admissible_by_definition(&ok, 1, 3, 1));
         assert!(!admissible(&bad, 1, 3, 1) && !admissible_by_definition(&bad, 1, 3, 1));
     }
+
+    /// ADT(N0, a/b) straight from its definition, by other means than `admissible_by_definition`:
+    /// prefix counts, and `N(i, k) ≤ N0 + (k − i)·b/a` compared as `a·N(i, k) − a·N0 ≤ (k − i)·b`
+    /// in signed integers, over every pair of step indices `0 ≤ i < k ≤ len`.
+    fn reference(s: &[bool], n0: i64, a: i64, b: i64) -> bool {
+        let mut prefix = vec![0i64];
+        for &x in s {
+            prefix.push(prefix.last().unwrap() + i64::from(x));
+        }
+        (0..=s.len())
+            .all(|k| (0..k).all(|i| a * (prefix[k] - prefix[i]) - a * n0 <= (k - i) as i64 * b))
+    }
+
+    #[test]
+    fn bucket_and_definition_agree_with_the_reference_on_every_short_signal() {
+        // every switch pattern of up to 10 steps, N0 = 0…3, Na = a/b with a, b = 1…4: 2046
+        // patterns × 64 classes, each decided by the definition, the bucket and the reference
+        let (mut yes, mut no) = (0, 0);
+        for len in 1..=10usize {
+            for bits in 0u32..(1 << len) {
+                let s: Vec<bool> = (0..len).map(|j| bits >> j & 1 == 1).collect();
+                for n0 in 0..4u32 {
+                    for a in 1..5u32 {
+                        for b in 1..5u32 {
+                            let want = reference(&s, n0.into(), a.into(), b.into());
+                            assert_eq!(
+                                admissible_by_definition(&s, n0, a, b),
+                                want,
+                                "{s:?} {n0} {a}/{b}"
+                            );
+                            assert_eq!(admissible(&s, n0, a, b), want, "{s:?} {n0} {a}/{b}");
+                            if want { yes += 1 } else { no += 1 }
+                        }
+                    }
+                }
+            }
+        }
+        // both verdicts are common (the classes are neither all-admitting nor all-refusing)
+        assert!(yes > 20_000 && no > 20_000, "{yes} admissible, {no} not");
+    }
+
+    #[test]
+    fn switches_marks_each_change_of_primitive() {
+        assert_eq!(switches(&[]), Vec::<bool>::new());
+        assert_eq!(switches(&[2]), Vec::<bool>::new());
+        assert_eq!(
+            switches(&[0, 0, 1, 2, 2, 0]),
+            [false, true, true, false, true]
+        );
+    }
 }
