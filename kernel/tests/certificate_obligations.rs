@@ -477,3 +477,43 @@ fn the_verified_statement_names_the_class_delta_and_force() {
     assert!(s.contains("|F(t)| ≤ F̄ = 263/250 N ≈ 1.052 N"), "{s}");
     assert!(s.contains("β(F̄) = 214/5467·F̄ + 0·F̄²"), "{s}");
 }
+
+#[test]
+fn the_number_of_primitives_and_names() {
+    use safeswitch_kernel::{Limits, check_switching};
+    let cert = verify_body(&demo()).expect("demo").certificate;
+    assert_eq!(cert.primitives.len(), 3);
+    let shape_of = |r: Result<_, KernelError>| match r {
+        Err(KernelError::Shape { context, .. }) => context,
+        other => panic!("expected a shape error, got {other:?}"),
+    };
+    let l = Limits::default();
+    // no primitive (and no name)
+    let mut none = cert.clone();
+    none.primitives.clear();
+    none.names.clear();
+    assert_eq!(shape_of(check_switching(&none, &l)), "primitives");
+    // a name more, a name fewer than primitives
+    let mut extra = cert.clone();
+    extra.names.push("G3".into());
+    assert_eq!(shape_of(check_switching(&extra, &l)), "primitives");
+    let mut fewer = cert.clone();
+    fewer.names.pop();
+    assert_eq!(shape_of(check_switching(&fewer, &l)), "primitives");
+    // at most max_matrix primitives: 3 of at most 2 refused; 3 of at most 3 pass that check
+    // (and are then refused by the first Gram matrix, of 5 rows, as a limit)
+    let small = |m: usize| Limits {
+        max_matrix: m,
+        ..Limits::default()
+    };
+    assert_eq!(shape_of(check_switching(&cert, &small(2))), "primitives");
+    assert!(
+        matches!(
+            check_switching(&cert, &small(3)),
+            Err(KernelError::Limit { .. })
+        ),
+        "{:?}",
+        check_switching(&cert, &small(3))
+    );
+    assert!(check_switching(&cert, &l).is_ok());
+}
