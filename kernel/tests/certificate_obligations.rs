@@ -96,6 +96,11 @@ fn kappa_omega_and_mu() {
         "range",
         "κ",
     );
+    // κ = min c_p itself passes the κ obligation (κ ≤ min c_p), and is then refused by an ω
+    // pair's S-lemma matrix at the raised level (no valid certificate has κ = c_p: nesting
+    // needs c_p > r* ≥ ω ≥ κ)
+    let (k, c) = failure(&set(&b, "/kappa", text(&min_c)));
+    assert!(k == "matrix" && c.starts_with("ω pair"), "{k} in {c:?}");
     // ω below the largest pair bound t (ω equal to it is allowed)
     let ts: Vec<Q> = b["omega"]["pairs"]
         .as_array()
