@@ -522,3 +522,99 @@ fn the_number_of_primitives_and_names() {
     );
     assert!(check_switching(&cert, &l).is_ok());
 }
+
+/// A small certificate built here, not by the producer: one primitive in three dimensions,
+/// ρ(z) = z/2 about z* = 0, V = zᵀPz with P = 4I − J (J all ones; eigenvalues 1, 4, 4; its
+/// off-diagonal entries matter: flipping their signs gives eigenvalues 5, 2, 2), λ_p = λ = 1/2,
+/// so λV − V∘ρ = V/4 = zᵀ(P/4)z with no multiplier. κ = ω = 1/2, μ = 1, r* = 3/4, ε = 3/4,
+/// N̄a = 1, N̄0 = 0; L = 4 = λ_max(P) exactly, s = 5/4 (s² = 25/16 ≥ λ·r*·L = 3/2), δ = 1/100.
+fn three_dimensional(l: Q) -> safeswitch_kernel::SwitchingCertificate {
+    use safeswitch_kernel::{
+        BasinCertificate, Disturbance, Gram, PairBound, Poly, SwitchingCertificate,
+    };
+    let n = 3;
+    let p: Vec<Vec<Q>> = (0..n)
+        .map(|i| {
+            (0..n)
+                .map(|j| if i == j { ratio(3, 1) } else { ratio(-1, 1) })
+                .collect()
+        })
+        .collect();
+    let unit = |i: usize| -> Vec<u32> { (0..n).map(|j| u32::from(i == j)).collect() };
+    let basin = BasinCertificate {
+        map: (0..n)
+            .map(|i| Poly::from_terms(n, [(unit(i), ratio(1, 2))]))
+            .collect(),
+        fixed_point: vec![Q::zero(); n],
+        lyapunov: p.clone(),
+        decay: ratio(1, 2),
+        level: Q::one(),
+        multiplier: Gram {
+            basis: vec![],
+            matrix: vec![],
+        },
+        remainder: Gram {
+            basis: (0..n).map(unit).collect(),
+            matrix: p
+                .iter()
+                .map(|row| row.iter().map(|x| x / ratio(4, 1)).collect())
+                .collect(),
+        },
+    };
+    let pair = |t: Q| PairBound {
+        p: 0,
+        q: 0,
+        t,
+        tau: Q::one(),
+    };
+    SwitchingCertificate {
+        names: vec!["A".into()],
+        primitives: vec![basin],
+        decay: ratio(1, 2),
+        kappa: ratio(1, 2),
+        omega: ratio(1, 2),
+        omega_pairs: vec![pair(ratio(1, 2))],
+        mu: Q::one(),
+        r_star: ratio(3, 4),
+        nesting_pairs: vec![pair(ratio(3, 4))],
+        n0: 0,
+        epsilon: ratio(3, 4),
+        na_num: 1,
+        na_den: 1,
+        disturbance: Disturbance {
+            delta: ratio(1, 100),
+            lambda_max: vec![l],
+            sqrt_bound: vec![ratio(5, 4)],
+            force: None,
+        },
+    }
+}
+
+#[test]
+fn a_three_dimensional_certificate_at_its_eigenvalue_bound() {
+    use safeswitch_kernel::{Limits, check_switching};
+    let l = Limits::default();
+    // L = λ_max(P) = 4: L·I − P ⪰ 0 holds with equality (singular); L just below is refused
+    let claims = check_switching(&three_dimensional(ratio(4, 1)), &l).expect("accepted");
+    assert_eq!(claims.delta, ratio(1, 100));
+    match check_switching(
+        &three_dimensional(ratio(4, 1) - ratio(1, 1_000_000_000)),
+        &l,
+    ) {
+        Err(KernelError::Matrix { context, .. }) => {
+            assert_eq!(context, "L·I − P of primitive A")
+        }
+        other => panic!("expected L·I − P to fail, got {other:?}"),
+    }
+    // the basin identity is exact: P/4 replaced by P/5 in Q leaves V/20 unexplained
+    let mut wrong = three_dimensional(ratio(4, 1));
+    for row in &mut wrong.primitives[0].remainder.matrix {
+        for x in row {
+            *x = &*x * ratio(4, 5);
+        }
+    }
+    assert!(matches!(
+        check_switching(&wrong, &l),
+        Err(KernelError::IdentityMismatch { .. })
+    ));
+}
