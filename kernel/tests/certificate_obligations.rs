@@ -439,6 +439,26 @@ fn the_force_budget_exactly_at_delta_is_accepted() {
         "range",
         "force budget",
     );
+    // the biped's g2 is 0; with g2 = 10⁻⁶ (its term now counts; δ − budget leaves about 3·10⁻⁶)
+    // the same at the new budget
+    let g2 = ratio(1, 1_000_000);
+    let spent2 = &spent + &g2 * &bound * &bound;
+    let mut with_g2 = set(&b, "/disturbance/force/gain2", text(&g2));
+    with_g2["disturbance"]["delta"] = text(&spent2);
+    accepted(&with_g2);
+    with_g2["disturbance"]["delta"] = text(&(&spent2 * ratio(999_999_999_999, 1_000_000_000_000)));
+    refused(&with_g2, "range", "force budget");
+    // and each term is needed: δ at the budget without one of them is refused
+    for (k, term) in [
+        ("residual", f("residual")),
+        ("shift", f("shift")),
+        ("gain", f("gain") * &bound),
+    ] {
+        let short = &spent - &term;
+        let low = set(&b, "/disturbance/delta", text(&short));
+        refused(&low, "range", "force budget");
+        assert!(term > Q::zero(), "{k}");
+    }
 }
 
 #[test]
