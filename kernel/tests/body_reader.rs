@@ -212,6 +212,31 @@ fn canonical_json_refuses_nesting_past_its_depth() {
         safeswitch_kernel::canonical_json(&nest(MAX_CANONICAL_DEPTH + 1)),
         Err(CanonError::TooDeep { .. })
     ));
+    // the same for objects ({"k": {"k": …}}), and for objects and arrays alternating
+    let objects = |d: usize| {
+        (0..d).fold(Value::Null, |v, _| {
+            Value::Object(serde_json::Map::from_iter([("k".to_string(), v)]))
+        })
+    };
+    assert!(safeswitch_kernel::canonical_json(&objects(MAX_CANONICAL_DEPTH)).is_ok());
+    assert!(matches!(
+        safeswitch_kernel::canonical_json(&objects(MAX_CANONICAL_DEPTH + 1)),
+        Err(CanonError::TooDeep { .. })
+    ));
+    let mixed = |d: usize| {
+        (0..d).fold(Value::Null, |v, k| {
+            if k % 2 == 0 {
+                Value::Array(vec![v])
+            } else {
+                Value::Object(serde_json::Map::from_iter([("k".to_string(), v)]))
+            }
+        })
+    };
+    assert!(safeswitch_kernel::canonical_json(&mixed(MAX_CANONICAL_DEPTH)).is_ok());
+    assert!(matches!(
+        safeswitch_kernel::canonical_json(&mixed(MAX_CANONICAL_DEPTH + 1)),
+        Err(CanonError::TooDeep { .. })
+    ));
 }
 
 #[test]
