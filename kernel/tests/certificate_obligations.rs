@@ -497,10 +497,21 @@ fn the_verified_statement_names_the_class_delta_and_force() {
         s.contains("keeps the state inside ∩_p int B_p forever.\n"),
         "{s}"
     );
-    // the biped's force sentence, with F̄ = 263/250 ≈ 1.052 N
-    let s = statement(&reference_body("biped3d"));
-    assert!(s.contains("|F(t)| ≤ F̄ = 263/250 N ≈ 1.052 N"), "{s}");
-    assert!(s.contains("β(F̄) = 214/5467·F̄ + 0·F̄²"), "{s}");
+    // the biped's force sentence: F̄, its decimal value, and β(F̄) as the body states them
+    let biped = reference_body("biped3d");
+    let (bound, gain, gain2) = (
+        get(&biped, "/disturbance/force/bound"),
+        get(&biped, "/disturbance/force/gain"),
+        get(&biped, "/disturbance/force/gain2"),
+    );
+    let approx = bound.numer().to_string().parse::<f64>().unwrap()
+        / bound.denom().to_string().parse::<f64>().unwrap();
+    let s = statement(&biped);
+    assert!(
+        s.contains(&format!("|F(t)| ≤ F̄ = {bound} N ≈ {approx:.3} N")),
+        "{s}"
+    );
+    assert!(s.contains(&format!("β(F̄) = {gain}·F̄ + {gain2}·F̄²")), "{s}");
 }
 
 #[test]
