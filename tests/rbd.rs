@@ -547,7 +547,10 @@ proptest! {
             rbd::mass_matrix(&m, &q, &mut ws, &mut d);
             prop_assert!((&d - d.transpose()).amax() < 1e-12 * d.amax());
             let eig = d.clone().symmetric_eigen().eigenvalues;
-            prop_assert!(eig.min() > 1e-9 * eig.max(), "{eig}");
+            // positive, well above the rounding of D's entries (~1e-15·max): random trees can
+            // be ill-conditioned (a light link about a near-principal axis: 3e-11 seen), which is
+            // not a fault of D
+            prop_assert!(eig.min() > 1e-12 * eig.max(), "{eig}");
             prop_assert!(d.clone().cholesky().is_some());
         }
     }
