@@ -1,5 +1,5 @@
 //! One biped-size level SDP (issue 10's target ≤ 0.5 s on 2 cores): the basin program of the
-//! checked-in biped certificate's G1 (a degree-6 fitted stride map; Gram blocks S and Q of the
+//! checked-in biped certificate's G1 (a fitted stride map, degree 5 in the current certificate; Gram blocks S and Q of the
 //! size its degree gives) at its certified level, solved once.
 
 use criterion::{Criterion, criterion_group, criterion_main};
