@@ -3,6 +3,8 @@
 //! same report as the command. Only small inputs: the demo library, the reference
 //! certificates, the planar-cubic example, one stride of the biped.
 
+#[allow(dead_code)]
+mod common;
 use safeswitch::jobs::{self, Quiet};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
@@ -465,55 +467,15 @@ fn biped_map_and_dynamics_json() {
     assert!(v.is_object() && !v.as_object().unwrap().is_empty());
 }
 
-/// A contracting quadratic map about `c` (as in tests/sampler.rs).
-fn toy_map(c: [f64; 2], z: [f64; 2]) -> [f64; 2] {
-    let x = [z[0] - c[0], z[1] - c[1]];
-    [
-        c[0] + 0.3 * x[0] + 0.1 * x[1] + 0.2 * x[0] * x[0],
-        c[1] - 0.05 * x[0] + 0.25 * x[1] - 0.1 * x[0] * x[1],
-    ]
-}
-
-const ROWS_LIBRARY: &str = r#"
-name = "toy maps from rows"
-model_version = "toy 1"
-state_dim = 2
-input_dim = 0
-
-[settings]
-decay = "1/2"
-
-[sampling]
-max_degree = 3
-
-[[primitive]]
-name = "P"
-fixed_point = [0.0, 1.0]
-
-[[primitive]]
-name = "Q"
-fixed_point = [0.01, 1.0]
-"#;
-
 /// certify --samples --json: the sampled evidence as the text shows it, and the library's job
 /// gives the same report (but for the run time) and the same certificate bytes.
 #[test]
 fn certify_from_rows_json_carries_the_sampled_evidence() {
     let dir = scratch("rows");
     let lib = dir.join("lib.toml");
-    std::fs::write(&lib, ROWS_LIBRARY).unwrap();
+    std::fs::write(&lib, common::ROWS_LIBRARY).unwrap();
     let rows = dir.join("rows.jsonl");
-    let mut text_rows = String::new();
-    for (name, c) in [("P", [0.0, 1.0]), ("Q", [0.01, 1.0])] {
-        for i in 0..9 {
-            for j in 0..9 {
-                let z = [c[0] - 0.3 + 0.075 * i as f64, c[1] - 0.3 + 0.075 * j as f64];
-                let row = serde_json::json!({"primitive": name, "z": z, "w": [], "z_next": toy_map(c, z)});
-                text_rows.push_str(&format!("{row}\n"));
-            }
-        }
-    }
-    std::fs::write(&rows, text_rows).unwrap();
+    std::fs::write(&rows, common::rows_file(None)).unwrap();
     let key = dir.join("key");
     assert!(
         run(&["keygen", "--out", key.to_str().unwrap()])

@@ -258,64 +258,13 @@ fn the_model_hash_keys_the_sampler_command_and_the_model_version() {
     );
 }
 
-/// A contracting quadratic map about `c` (exact in the protocol's floats).
-fn toy_map(c: [f64; 2], z: [f64; 2]) -> [f64; 2] {
-    let x = [z[0] - c[0], z[1] - c[1]];
-    [
-        c[0] + 0.3 * x[0] + 0.1 * x[1] + 0.2 * x[0] * x[0],
-        c[1] - 0.05 * x[0] + 0.25 * x[1] - 0.1 * x[0] * x[1],
-    ]
-}
-
-const ROWS_LIBRARY: &str = r#"
-name = "toy maps from rows"
-model_version = "toy 1"
-state_dim = 2
-input_dim = 0
-
-[settings]
-decay = "1/2"
-
-[sampling]
-max_degree = 3
-
-[[primitive]]
-name = "P"
-fixed_point = [0.0, 1.0]
-
-[[primitive]]
-name = "Q"
-fixed_point = [0.01, 1.0]
-"#;
-
-fn rows_file(fell_at: Option<usize>) -> String {
-    let mut rows = String::new();
-    let mut k = 0;
-    for (name, c) in [("P", [0.0, 1.0]), ("Q", [0.01, 1.0])] {
-        for i in 0..9 {
-            for j in 0..9 {
-                let z = [c[0] - 0.3 + 0.075 * i as f64, c[1] - 0.3 + 0.075 * j as f64];
-                let line = if fell_at == Some(k) {
-                    serde_json::json!({"primitive": name, "z": z, "w": [], "fell": "slipped"})
-                } else {
-                    serde_json::json!({"primitive": name, "z": z, "w": [], "z_next": toy_map(c, z)})
-                };
-                rows.push_str(&line.to_string());
-                rows.push('\n');
-                k += 1;
-            }
-        }
-    }
-    rows
-}
-
 #[test]
 fn certify_from_rows_and_refuse_rows_that_fell() {
     let dir = temp_dir("rows");
     let lib = dir.join("lib.toml");
-    std::fs::write(&lib, ROWS_LIBRARY).unwrap();
+    std::fs::write(&lib, common::ROWS_LIBRARY).unwrap();
     let rows = dir.join("rows.jsonl");
-    std::fs::write(&rows, rows_file(None)).unwrap();
+    std::fs::write(&rows, common::rows_file(None)).unwrap();
     let out = dir.join("cert.json");
     let o = Command::new(bin())
         .args(["certify", "--samples"])
@@ -367,9 +316,9 @@ fn certify_from_rows_and_refuse_rows_that_fell() {
     // a row that fell inside the fitted box: refused, nothing written
     let dir = temp_dir("rows-fell");
     let lib = dir.join("lib.toml");
-    std::fs::write(&lib, ROWS_LIBRARY).unwrap();
+    std::fs::write(&lib, common::ROWS_LIBRARY).unwrap();
     let rows = dir.join("rows.jsonl");
-    std::fs::write(&rows, rows_file(Some(40))).unwrap();
+    std::fs::write(&rows, common::rows_file(Some(40))).unwrap();
     let o = Command::new(bin())
         .args(["certify", "--samples"])
         .arg(&rows)
@@ -383,7 +332,7 @@ fn certify_from_rows_and_refuse_rows_that_fell() {
     // a row with a non-finite value: refused naming the line
     std::fs::write(
         &rows,
-        rows_file(None).replacen("\"z_next\":[", "\"z_next\":[NaN,", 1),
+        common::rows_file(None).replacen("\"z_next\":[", "\"z_next\":[NaN,", 1),
     )
     .unwrap();
     let o = Command::new(bin())

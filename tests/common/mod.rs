@@ -131,3 +131,55 @@ pub fn payload(path: &Path) -> serde_json::Value {
     )
     .unwrap()
 }
+
+/// A contracting quadratic map about `c` (exact in the protocol's floats).
+pub fn toy_map(c: [f64; 2], z: [f64; 2]) -> [f64; 2] {
+    let x = [z[0] - c[0], z[1] - c[1]];
+    [
+        c[0] + 0.3 * x[0] + 0.1 * x[1] + 0.2 * x[0] * x[0],
+        c[1] - 0.05 * x[0] + 0.25 * x[1] - 0.1 * x[0] * x[1],
+    ]
+}
+
+pub const ROWS_LIBRARY: &str = r#"
+name = "toy maps from rows"
+model_version = "toy 1"
+state_dim = 2
+input_dim = 0
+
+[settings]
+decay = "1/2"
+
+[sampling]
+max_degree = 3
+
+[[primitive]]
+name = "P"
+fixed_point = [0.0, 1.0]
+
+[[primitive]]
+name = "Q"
+fixed_point = [0.01, 1.0]
+"#;
+
+/// The rows of `ROWS_LIBRARY`'s two toy maps on a 9×9 grid each (row `fell_at` a fall).
+pub fn rows_file(fell_at: Option<usize>) -> String {
+    let mut rows = String::new();
+    let mut k = 0;
+    for (name, c) in [("P", [0.0, 1.0]), ("Q", [0.01, 1.0])] {
+        for i in 0..9 {
+            for j in 0..9 {
+                let z = [c[0] - 0.3 + 0.075 * i as f64, c[1] - 0.3 + 0.075 * j as f64];
+                let line = if fell_at == Some(k) {
+                    serde_json::json!({"primitive": name, "z": z, "w": [], "fell": "slipped"})
+                } else {
+                    serde_json::json!({"primitive": name, "z": z, "w": [], "z_next": toy_map(c, z)})
+                };
+                rows.push_str(&line.to_string());
+                rows.push('\n');
+                k += 1;
+            }
+        }
+    }
+    rows
+}
