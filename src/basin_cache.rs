@@ -11,7 +11,7 @@
 //! of a run from the cache is therefore checked exactly as one from a fresh search, and it is
 //! the same certificate whenever the entry was written by this version.
 
-use crate::basin::{Basin, BasinOptions};
+use crate::basin::{Basin, BasinError, BasinOptions, certify_basin};
 use crate::fit::Cache;
 use crate::poly::Polynomial;
 use num_rational::BigRational;
@@ -158,14 +158,17 @@ pub fn load(
             }
         })
         .and_then(|e| {
-            let certificate = certificate(&e.certificate, map, fixed_point, opts)?;
+            let checked = certificate(&e.certificate, map, fixed_point, opts)?;
             let iterates = e
                 .iterates
                 .iter()
-                .map(|c| certificate_of(c, map, fixed_point, opts))
+                .map(|c| {
+                    certificate(c, map, fixed_point, opts)
+                        .map_err(|why| format!("an iterate: {why}"))
+                })
                 .collect::<Result<Vec<_>, String>>()?;
             Ok(Basin {
-                certificate,
+                certificate: checked,
                 float_upper_level: e.float_upper_level,
                 spectral_radius: e.spectral_radius,
                 linear_decay: e.linear_decay,
@@ -180,15 +183,6 @@ pub fn load(
             None
         }
     }
-}
-
-fn certificate_of(
-    e: &CertEntry,
-    map: &[kernel::Poly],
-    fixed_point: &[BigRational],
-    opts: &BasinOptions,
-) -> Result<kernel::BasinCertificate, String> {
-    certificate(e, map, fixed_point, opts).map_err(|why| format!("an iterate: {why}"))
 }
 
 /// Stores `basin` under `key` (a failure is reported on stderr, not fatal).
@@ -216,4 +210,25 @@ pub fn store(cache: &Cache, key: &str, basin: &Basin) {
             crate::io::shown_path(&path)
         );
     }
+}
+
+/// [`certify_basin`] through `cache` (none: the search alone): a valid entry is returned, else
+/// the search runs and its result is stored.
+pub fn certify_basin_cached(
+    map: &[Polynomial<BigRational>],
+    fixed_point: &[BigRational],
+    opts: &BasinOptions,
+    cache: Option<&Cache>,
+) -> Result<Basin, BasinError> {
+    let Some(cache) = cache else {
+        return certify_basin(map, fixed_point, opts);
+    };
+    let key = key(map, fixed_point, opts);
+    let kernel_map: Vec<kernel::Poly> = map.iter().map(crate::sos::round::kernel_poly).collect();
+    if let Some(b) = load(cache, &key, &kernel_map, fixed_point, opts) {
+        return Ok(b);
+    }
+    let b = certify_basin(map, fixed_point, opts)?;
+    store(cache, &key, &b);
+    Ok(b)
 }

@@ -1,14 +1,13 @@
 //! The certify pipeline for a primitive library: basins, then the switching bounds, then the
 //! exact certificate (checked by the kernel before it is returned).
 
-use crate::basin::{Basin, BasinError, BasinOptions, ShapeSearch, certify_basin};
+use crate::basin::{Basin, BasinError, BasinOptions, ShapeSearch};
 use crate::bounds::{
     BoundsError, Lyapunov, certify_pair, lambda_max_bound, omega_float, r_star_float, sqrt_upper,
 };
 use crate::fit::Cache;
 use crate::library::{Kappa, Library, LyapunovMode, SwitchingTarget};
 use crate::rational::{simplest_in_interval, simplest_within, to_f64};
-use crate::sos::round::kernel_poly;
 use num_bigint::BigInt;
 use num_rational::BigRational;
 use num_traits::{One, Signed, Zero};
@@ -108,25 +107,11 @@ fn basins_with(
                 shape,
                 ..BasinOptions::default()
             };
-            let key = cache.map(|_| crate::basin_cache::key(&p.map, &p.fixed_point, &options));
-            if let (Some(cache), Some(key)) = (cache, &key) {
-                let map: Vec<kernel::Poly> = p.map.iter().map(kernel_poly).collect();
-                if let Some(b) =
-                    crate::basin_cache::load(cache, key, &map, &p.fixed_point, &options)
-                {
-                    return Ok(b);
-                }
-            }
-            let b = certify_basin(&p.map, &p.fixed_point, &options).map_err(|source| {
-                CertifyError::Basin {
+            crate::basin_cache::certify_basin_cached(&p.map, &p.fixed_point, &options, cache)
+                .map_err(|source| CertifyError::Basin {
                     primitive: p.name.clone(),
                     source,
-                }
-            })?;
-            if let (Some(cache), Some(key)) = (cache, &key) {
-                crate::basin_cache::store(cache, key, &b);
-            }
-            Ok(b)
+                })
         })
         .collect();
     results.into_iter().collect()
