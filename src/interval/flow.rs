@@ -54,6 +54,19 @@ pub trait IntervalField {
     ) -> Option<Result<IVec, IntervalError>> {
         None
     }
+    /// The order `K ≥ 2` of the Taylor method when [`IntervalField::taylor`] is available
+    /// (0: not available).
+    fn taylor_order(&self) -> usize {
+        0
+    }
+    /// Optionally, enclosures of the Taylor coefficients `x_0 … x_order` of the solution
+    /// through every point of the box `x` (`x_k = φ⁽ᵏ⁾(0, y)/k!`). When given (with a
+    /// non-zero [`IntervalField::taylor_order`] `K`), the centre is propagated by the Taylor
+    /// polynomial of order `K − 1` with the remainder `x_K(Ê) h^K` over the centre's a-priori
+    /// box `Ê` (Lagrange form, componentwise).
+    fn taylor(&self, _x: &[Interval], _order: usize) -> Option<Result<Vec<IVec>, IntervalError>> {
+        None
+    }
 }
 
 /// A scalar event function `g` (the event is `g = 0` reached from `g < 0`).
@@ -68,6 +81,16 @@ pub trait EventFunction {
 pub trait IntervalMap {
     fn eval(&self, x: &[Interval]) -> Result<IVec, IntervalError>;
     fn jacobian(&self, x: &[Interval]) -> Result<IMatrix, IntervalError>;
+    /// `(y, A)` with `R(x) ∈ y + A (x − x̂)` for every `x ∈ hull` (`x̂ = center`, a point box).
+    /// The default is the mean-value form `(R(x̂), DR(hull))`; a map may instead absorb the
+    /// dependence on some coordinates into `y` (evaluated over the hull) and zero their columns.
+    fn affine(
+        &self,
+        center: &[Interval],
+        hull: &[Interval],
+    ) -> Result<(IVec, IMatrix), IntervalError> {
+        Ok((self.eval(center)?, self.jacobian(hull)?))
+    }
 }
 
 type R<T> = Result<T, IntervalError>;
@@ -192,6 +215,9 @@ pub struct FlowOptions {
     pub max_steps: usize,
     /// Give up looking for the event after this time.
     pub t_max: f64,
+    /// Reject a step (and halve `h`) when the centre's enclosure after it is wider than this
+    /// (the Taylor remainder's share; ∞: accept any step with an a-priori enclosure).
+    pub centre_tol: f64,
 }
 
 impl Default for FlowOptions {
@@ -202,6 +228,7 @@ impl Default for FlowOptions {
             h_min: 1e-9,
             max_steps: 1_000_000,
             t_max: 100.0,
+            centre_tol: f64::INFINITY,
         }
     }
 }
@@ -223,6 +250,24 @@ pub struct LohnerSet {
 }
 
 impl LohnerSet {
+    /// The set `{x̂ + C r₀ + r : r₀ ∈ [r₀], r ∈ [err]}` for a float centre `x̂`, a float
+    /// `n × m` matrix `C` and an `m`-box `[r₀]` (e.g. the affine image of a box, with the
+    /// error of rounding `C` and `x̂` in `err`).
+    pub fn affine(center: Vec<f64>, c: DMatrix<f64>, r0: IVec, err: IVec) -> LohnerSet {
+        let n = center.len();
+        assert!(
+            c.nrows() == n && c.ncols() == r0.len() && err.len() == n,
+            "affine set shape"
+        );
+        LohnerSet {
+            center,
+            c,
+            r0,
+            basis: DMatrix::identity(n, n),
+            r: err,
+        }
+    }
+
     /// The box `z` as `mid(z) + I·(z − mid(z))`.
     pub fn from_box(z: &[Interval]) -> LohnerSet {
         let n = z.len();
@@ -313,6 +358,9 @@ impl LohnerSet {
     }
 }
 
+/// Hull width below which a set's a-priori box also serves its centre.
+const NARROW: f64 = 1e-6;
+
 /// A box `E ⊇ φ([0, h], x)` for every `x ∈ x0` (Picard iteration with inflation), or `None`.
 pub fn apriori<F: IntervalField>(field: &F, x0: &[Interval], h: f64) -> R<Option<IVec>> {
     let tt = Interval::new(0.0, h);
@@ -322,7 +370,12 @@ pub fn apriori<F: IntervalField>(field: &F, x0: &[Interval], h: f64) -> R<Option
             .iter()
             .map(|x| x.inflate(0.1 * x.width() + 1e-15 * (1.0 + x.mag())))
             .collect();
-        let cand = vadd(x0, &vscale(tt, &field.eval(&infl)?));
+        // a field that cannot be evaluated on the candidate (a domain error, a singular
+        // matrix) only means no enclosure at this h
+        let Ok(f) = field.eval(&infl) else {
+            return Ok(None);
+        };
+        let cand = vadd(x0, &vscale(tt, &f));
         if vsubset(&cand, &infl) {
             return Ok(Some(cand));
         }
@@ -369,6 +422,30 @@ fn taylor_point<F: IntervalField>(
     tau: Interval,
     e: &[Interval],
 ) -> R<IVec> {
+    Ok(taylor_point_rem(field, x, tau, e)?.0)
+}
+
+/// [`taylor_point`] and the width of its remainder term (the part of the error a smaller
+/// step reduces).
+fn taylor_point_rem<F: IntervalField>(
+    field: &F,
+    x: &[Interval],
+    tau: Interval,
+    e: &[Interval],
+) -> R<(IVec, f64)> {
+    let order = field.taylor_order();
+    if order >= 2
+        && let (Some(cx), Some(ce)) = (field.taylor(x, order - 1), field.taylor(e, order))
+    {
+        // Σ_{k<K} x_k(x) τ^k + x_K(e) τ^K, by Horner
+        let (cx, ce) = (cx?, ce?);
+        let rem = vwidth(&vscale(tau.powi(order as i32)?, &ce[order]));
+        let mut acc = ce[order].clone();
+        for k in (0..order).rev() {
+            acc = vadd(&cx[k], &vscale(tau, &acc));
+        }
+        return Ok((acc, rem));
+    }
     let fx = field.eval(x)?;
     let fe = field.eval(e)?;
     let dfe = field.jacobian(e)?;
@@ -380,14 +457,15 @@ fn taylor_point<F: IntervalField>(
             let ddx = field.jacobian(x)?.mul_vec(&fx);
             let dddx = vadd(&d2, &dfe.mul_vec(&dfe.mul_vec(&fe)));
             let t3_6 = tau.powi(3)?.checked_div(Interval::point(6.0))?;
-            Ok(vadd(
-                &vadd(&base, &vscale(half_t2, &ddx)),
-                &vscale(t3_6, &dddx),
+            let rem = vscale(t3_6, &dddx);
+            Ok((
+                vadd(&vadd(&base, &vscale(half_t2, &ddx)), &rem),
+                vwidth(&rem),
             ))
         }
         None => {
-            let ddx = dfe.mul_vec(&fe);
-            Ok(vadd(&base, &vscale(half_t2, &ddx)))
+            let rem = vscale(half_t2, &dfe.mul_vec(&fe));
+            Ok((vadd(&base, &rem), vwidth(&rem)))
         }
     }
 }
@@ -431,6 +509,7 @@ fn lohner_step<F: IntervalField>(
     set: &LohnerSet,
     h: f64,
     known_e: Option<IVec>,
+    tol: f64,
 ) -> R<Option<(LohnerSet, IMatrix)>> {
     let e = match known_e {
         Some(e) => e,
@@ -440,11 +519,21 @@ fn lohner_step<F: IntervalField>(
         },
     };
     let xc = vpoint(&set.center);
-    let Some(ec) = apriori(field, &xc, h)? else {
-        return Ok(None);
+    // x̂ ∈ hull X, so E ⊇ φ([0, h], x̂) too: for a narrow set, skip the centre's own a-priori
+    // box (it would be nearly the same)
+    let ec = if vwidth(&set.hull()) <= NARROW {
+        e.clone()
+    } else {
+        match apriori(field, &xc, h)? {
+            Some(ec) => ec,
+            None => return Ok(None),
+        }
     };
     let hi = Interval::point(h);
-    let y = taylor_point(field, &xc, hi, &ec)?;
+    let (y, rem) = taylor_point_rem(field, &xc, hi, &ec)?;
+    if rem > tol {
+        return Ok(None);
+    }
     let m = field.jacobian(&e)?;
     let Some(w) = apriori_variational(&m, h) else {
         return Ok(None);
@@ -473,7 +562,7 @@ pub fn integrate<F: IntervalField>(
             return Err(FlowError::TooManySteps { t: t.mid(), steps });
         }
         let hh = h.min(t_end - t.mid());
-        match lohner_step(field, &set, hh, None)? {
+        match lohner_step(field, &set, hh, None, opts.centre_tol)? {
             Some((s, j)) => {
                 set = s;
                 jac = j.mul(&jac);
@@ -644,11 +733,29 @@ pub fn stride<F: IntervalField, G: EventFunction, D: IntervalMap>(
             IntervalError::Dimension(format!("field dim {} vs box {}", field.dim(), n)).into(),
         );
     }
-    let g0 = event.eval(z)?;
+    stride_set(field, event, reset, LohnerSet::from_box(z), opts)
+}
+
+/// [`stride`] from a set in Lohner form (e.g. the output of an earlier stride, so that a
+/// composite map keeps the linear dependence on the first box). The returned `jacobian`
+/// contains the derivative with respect to the set's state (not its `r₀` coordinates).
+pub fn stride_set<F: IntervalField, G: EventFunction, D: IntervalMap>(
+    field: &F,
+    event: &G,
+    reset: &D,
+    mut set: LohnerSet,
+    opts: &FlowOptions,
+) -> Result<StrideEnclosure, FlowError> {
+    let n = set.dim();
+    if field.dim() != n {
+        return Err(
+            IntervalError::Dimension(format!("field dim {} vs set {}", field.dim(), n)).into(),
+        );
+    }
+    let g0 = event.eval(&set.hull())?;
     if g0.hi() >= 0.0 {
         return Err(FlowError::NotBeforeSurface { g: g0 });
     }
-    let mut set = LohnerSet::from_box(z);
     let mut jac = IMatrix::identity(n);
     let mut t = Interval::ZERO;
     let mut h = opts.h_init.min(opts.h_max);
@@ -682,7 +789,7 @@ pub fn stride<F: IntervalField, G: EventFunction, D: IntervalMap>(
                        jac: &mut IMatrix,
                        t: &mut Interval|
          -> R<bool> {
-            match lohner_step(field, set, s, known)? {
+            match lohner_step(field, set, s, known, opts.centre_tol)? {
                 Some((ns, j)) => {
                     *set = ns;
                     *jac = j.mul(jac);
@@ -785,8 +892,7 @@ fn finish<D: IntervalMap>(
 ) -> Result<StrideEnclosure, FlowError> {
     let pre = ev.hull();
     let xc = vpoint(&ev.center);
-    let y = reset.eval(&xc)?;
-    let dr = reset.jacobian(&pre)?;
+    let (y, dr) = reset.affine(&xc, &pre)?;
     let set = ev.push(&y, &dr)?;
     let hull = set.hull();
     if !hull.iter().all(|x| x.is_bounded()) || vwidth(&hull).is_nan() {

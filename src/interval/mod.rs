@@ -33,16 +33,19 @@
 //!
 //! See `proofs/validated-numerics.md` for what is proved and what is assumed.
 
+pub mod biped;
 pub mod flow;
 pub mod linalg;
 pub mod rbd;
+pub mod tape;
+pub mod taylor;
 
 use std::fmt;
 use std::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};
 
 pub use flow::{
     Closures, ClosuresD2, EventClosures, EventFunction, FlowError, FlowOptions, IntervalField,
-    IntervalMap, LohnerSet, StrideEnclosure, integrate, mean_value_residual, stride,
+    IntervalMap, LohnerSet, StrideEnclosure, integrate, mean_value_residual, stride, stride_set,
 };
 pub use linalg::{IMatrix, IVec};
 
@@ -442,6 +445,42 @@ impl Interval {
         Ok(Interval { lo, hi })
     }
 
+    /// `tanh x` (monotone; libm widened by 4 ulps — assumption A1′ of
+    /// `proofs/validated-numerics.md`: libm's `tanh` and `atan` are within 2 ulps), clamped
+    /// to `[−1, 1]`; `tanh 0 = 0` exactly.
+    pub fn tanh(self) -> Interval {
+        self.monotone(f64::tanh, 1.0)
+    }
+
+    /// `atan x` (monotone; libm widened by 4 ulps, see [`Interval::tanh`]), clamped to
+    /// `[−π/2, π/2]` (outward); `atan 0 = 0` exactly.
+    pub fn atan(self) -> Interval {
+        self.monotone(f64::atan, Interval::PI.hi * 0.5)
+    }
+
+    /// An odd increasing function with `f(0) = 0` and `|f| ≤ bound`, from a libm value
+    /// within 2 ulps (stepped 4 floats outward).
+    fn monotone(self, f: fn(f64) -> f64, bound: f64) -> Interval {
+        let end = |x: f64, up: bool| -> f64 {
+            if x == 0.0 {
+                return 0.0;
+            }
+            if x.is_infinite() {
+                return if x > 0.0 { bound } else { -bound };
+            }
+            let y = f(x);
+            if up {
+                libm_up(libm_up(y))
+            } else {
+                libm_dn(libm_dn(y))
+            }
+        };
+        Interval {
+            lo: end(self.lo, false).max(-bound),
+            hi: end(self.hi, true).min(bound),
+        }
+    }
+
     /// `sin x` over the interval.
     pub fn sin(self) -> Interval {
         self.trig(0.5, f64::sin, true)
@@ -562,17 +601,43 @@ impl Sub for Interval {
 
 impl Mul for Interval {
     type Output = Interval;
+    /// By the signs of the operands (the classic nine cases): only the endpoint products
+    /// that can be extreme are formed; both operands straddling 0 takes all four.
     fn mul(self, o: Interval) -> Interval {
-        let mut lo = f64::INFINITY;
-        let mut hi = f64::NEG_INFINITY;
-        for a in [self.lo, self.hi] {
-            for b in [o.lo, o.hi] {
-                let (l, h) = mul_bounds(a, b);
-                lo = lo.min(l);
-                hi = hi.max(h);
-            }
+        let (a, b) = (self, o);
+        let lo = |x: f64, y: f64| mul_bounds(x, y).0;
+        let hi = |x: f64, y: f64| mul_bounds(x, y).1;
+        if a.lo == a.hi && b.lo == b.hi {
+            let (l, h) = mul_bounds(a.lo, b.lo);
+            return Interval { lo: l, hi: h };
         }
-        Interval { lo, hi }
+        let (l, h) = if a.lo >= 0.0 {
+            if b.lo >= 0.0 {
+                (lo(a.lo, b.lo), hi(a.hi, b.hi))
+            } else if b.hi <= 0.0 {
+                (lo(a.hi, b.lo), hi(a.lo, b.hi))
+            } else {
+                (lo(a.hi, b.lo), hi(a.hi, b.hi))
+            }
+        } else if a.hi <= 0.0 {
+            if b.lo >= 0.0 {
+                (lo(a.lo, b.hi), hi(a.hi, b.lo))
+            } else if b.hi <= 0.0 {
+                (lo(a.hi, b.hi), hi(a.lo, b.lo))
+            } else {
+                (lo(a.lo, b.hi), hi(a.lo, b.lo))
+            }
+        } else if b.lo >= 0.0 {
+            (lo(a.lo, b.hi), hi(a.hi, b.hi))
+        } else if b.hi <= 0.0 {
+            (lo(a.hi, b.lo), hi(a.lo, b.lo))
+        } else {
+            (
+                lo(a.lo, b.hi).min(lo(a.hi, b.lo)),
+                hi(a.lo, b.lo).max(hi(a.hi, b.hi)),
+            )
+        };
+        Interval { lo: l, hi: h }
     }
 }
 

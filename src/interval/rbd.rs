@@ -110,8 +110,206 @@ impl<const N: usize> IScalar for IDual<N> {
     }
 }
 
-type V3<T> = [T; 3];
-type M3<T> = [[T; 3]; 3];
+/// [`IScalar`] plus what the closed-loop biped needs beyond the rigid-body algorithms:
+/// checked division, `tanh` (the event controller's saturation), `atan` and `sqrt` (the
+/// Euler angles of the relabelling), and the enclosure of the value.
+pub trait IReal: IScalar {
+    fn div(self, o: Self) -> Result<Self, IntervalError>;
+    fn tanh(self) -> Self;
+    fn atan(self) -> Self;
+    fn sqrt(self) -> Result<Self, IntervalError>;
+    fn value(self) -> Interval;
+    /// The constant `x` (an interval, e.g. an enclosed model quantity).
+    fn from_interval(x: Interval) -> Self;
+}
+
+impl IReal for Interval {
+    fn div(self, o: Self) -> Result<Self, IntervalError> {
+        self.checked_div(o)
+    }
+    fn tanh(self) -> Self {
+        Interval::tanh(self)
+    }
+    fn atan(self) -> Self {
+        Interval::atan(self)
+    }
+    fn sqrt(self) -> Result<Self, IntervalError> {
+        Interval::sqrt(self)
+    }
+    fn value(self) -> Interval {
+        self
+    }
+    fn from_interval(x: Interval) -> Self {
+        x
+    }
+}
+
+impl<const N: usize> IReal for IDual<N> {
+    /// `(u/v)' = (u' − (u/v) v') / v`.
+    fn div(self, o: Self) -> Result<Self, IntervalError> {
+        let q = self.v.checked_div(o.v)?;
+        let mut d = [Interval::ZERO; N];
+        for (j, dj) in d.iter_mut().enumerate() {
+            *dj = (self.d[j] - q * o.d[j]).checked_div(o.v)?;
+        }
+        Ok(IDual { v: q, d })
+    }
+    /// `tanh' = 1 − tanh²`.
+    fn tanh(self) -> Self {
+        let t = self.v.tanh();
+        let s = Interval::ONE - t.sqr();
+        IDual {
+            v: t,
+            d: std::array::from_fn(|j| self.d[j] * s),
+        }
+    }
+    /// `atan' = 1 / (1 + x²)`.
+    fn atan(self) -> Self {
+        let s = Interval::ONE / (Interval::ONE + self.v.sqr());
+        IDual {
+            v: self.v.atan(),
+            d: std::array::from_fn(|j| self.d[j] * s),
+        }
+    }
+    /// `√' = 1 / (2√x)`.
+    fn sqrt(self) -> Result<Self, IntervalError> {
+        let r = self.v.sqrt()?;
+        let s = Interval::ONE.checked_div(r * Interval::point(2.0))?;
+        Ok(IDual {
+            v: r,
+            d: std::array::from_fn(|j| self.d[j] * s),
+        })
+    }
+    fn value(self) -> Interval {
+        self.v
+    }
+    fn from_interval(x: Interval) -> Self {
+        IDual {
+            v: x,
+            d: [Interval::ZERO; N],
+        }
+    }
+}
+
+/// A hyper-dual number over intervals, `v + a ε₁ + b ε₂ + ab ε₁ε₂` (`ε₁² = ε₂² = 0`):
+/// seeded with directions `u` (in `a`) and `w` (in `b`) at a box, `ab` encloses the second
+/// directional derivative `D²f(y)[u, w]` for every `y` in the box (the chain rule of
+/// second order in interval arithmetic).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct IHyper {
+    pub v: Interval,
+    pub a: Interval,
+    pub b: Interval,
+    pub ab: Interval,
+}
+
+impl IHyper {
+    /// `f(self)` from `f(v), f'(v), f''(v)`.
+    fn chain(self, f0: Interval, f1: Interval, f2: Interval) -> Self {
+        IHyper {
+            v: f0,
+            a: f1 * self.a,
+            b: f1 * self.b,
+            ab: f1 * self.ab + f2 * self.a * self.b,
+        }
+    }
+}
+
+impl Add for IHyper {
+    type Output = Self;
+    fn add(self, o: Self) -> Self {
+        IHyper {
+            v: self.v + o.v,
+            a: self.a + o.a,
+            b: self.b + o.b,
+            ab: self.ab + o.ab,
+        }
+    }
+}
+
+impl Sub for IHyper {
+    type Output = Self;
+    fn sub(self, o: Self) -> Self {
+        IHyper {
+            v: self.v - o.v,
+            a: self.a - o.a,
+            b: self.b - o.b,
+            ab: self.ab - o.ab,
+        }
+    }
+}
+
+impl Mul for IHyper {
+    type Output = Self;
+    #[allow(clippy::suspicious_arithmetic_impl)]
+    fn mul(self, o: Self) -> Self {
+        IHyper {
+            v: self.v * o.v,
+            a: self.a * o.v + self.v * o.a,
+            b: self.b * o.v + self.v * o.b,
+            ab: self.ab * o.v + self.a * o.b + self.b * o.a + self.v * o.ab,
+        }
+    }
+}
+
+impl IScalar for IHyper {
+    fn cst(x: f64) -> Self {
+        IHyper::from_interval(Interval::point(x))
+    }
+    fn sin(self) -> Self {
+        let (s, c) = (self.v.sin(), self.v.cos());
+        self.chain(s, c, -s)
+    }
+    fn cos(self) -> Self {
+        let (s, c) = (self.v.sin(), self.v.cos());
+        self.chain(c, -s, -c)
+    }
+}
+
+impl IReal for IHyper {
+    /// From `x = q y`: `q' = (x' − q y')/y`, `q'' = (x'' − q_a y_b − q_b y_a − q y'')/y`.
+    fn div(self, o: Self) -> Result<Self, IntervalError> {
+        let q = self.v.checked_div(o.v)?;
+        let qa = (self.a - q * o.a).checked_div(o.v)?;
+        let qb = (self.b - q * o.b).checked_div(o.v)?;
+        let qab = (self.ab - qa * o.b - qb * o.a - q * o.ab).checked_div(o.v)?;
+        Ok(IHyper {
+            v: q,
+            a: qa,
+            b: qb,
+            ab: qab,
+        })
+    }
+    fn tanh(self) -> Self {
+        let t = self.v.tanh();
+        let d1 = Interval::ONE - t.sqr();
+        self.chain(t, d1, Interval::point(-2.0) * t * d1)
+    }
+    fn atan(self) -> Self {
+        let d1 = Interval::ONE / (Interval::ONE + self.v.sqr());
+        self.chain(self.v.atan(), d1, Interval::point(-2.0) * self.v * d1.sqr())
+    }
+    fn sqrt(self) -> Result<Self, IntervalError> {
+        let r = self.v.sqrt()?;
+        let d1 = Interval::ONE.checked_div(r * Interval::point(2.0))?;
+        let d2 = -(d1.checked_div(self.v * Interval::point(2.0))?);
+        Ok(self.chain(r, d1, d2))
+    }
+    fn value(self) -> Interval {
+        self.v
+    }
+    fn from_interval(x: Interval) -> Self {
+        IHyper {
+            v: x,
+            a: Interval::ZERO,
+            b: Interval::ZERO,
+            ab: Interval::ZERO,
+        }
+    }
+}
+
+pub(crate) type V3<T> = [T; 3];
+pub(crate) type M3<T> = [[T; 3]; 3];
 
 fn v3<T: IScalar>(v: &Vector3<f64>) -> V3<T> {
     [T::cst(v.x), T::cst(v.y), T::cst(v.z)]
@@ -209,15 +407,27 @@ impl<T: IScalar> IInertia<T> {
     }
 }
 
-/// The CRBA over any [`IScalar`]: `D(q)` row-major.
-fn crba<T: IScalar>(model: &Model, q: &[T]) -> Vec<T> {
+/// World-frame kinematics of every body at `q`: rotation, origin, joint twist `S_i` (axis
+/// `z_i` and `p_i × z_i`) and spatial inertia about the world origin (the same maths as
+/// [`crate::rbd::forward_kinematics`]).
+pub(crate) struct Kinematics<T> {
+    pub rot: Vec<M3<T>>,
+    pub pos: Vec<V3<T>>,
+    s_ang: Vec<V3<T>>,
+    s_lin: Vec<V3<T>>,
+    inertia: Vec<IInertia<T>>,
+}
+
+pub(crate) fn kinematics<T: IScalar>(model: &Model, q: &[T]) -> Kinematics<T> {
     let n = model.dof();
-    let mut rot: Vec<M3<T>> = Vec::with_capacity(n);
-    let mut pos: Vec<V3<T>> = Vec::with_capacity(n);
-    let mut s_ang: Vec<V3<T>> = Vec::with_capacity(n);
-    let mut s_lin: Vec<V3<T>> = Vec::with_capacity(n);
-    let mut comp: Vec<IInertia<T>> = Vec::with_capacity(n);
-    // Forward kinematics: R_i = R_λ(i)·(E + sin q·E[a]× + (1 − cos q)·E[a]×²), p_i = p_λ(i) + R_λ(i) r.
+    let mut k = Kinematics {
+        rot: Vec::with_capacity(n),
+        pos: Vec::with_capacity(n),
+        s_ang: Vec::with_capacity(n),
+        s_lin: Vec::with_capacity(n),
+        inertia: Vec::with_capacity(n),
+    };
+    // R_i = R_λ(i)·(E + sin q·E[a]× + (1 − cos q)·E[a]×²), p_i = p_λ(i) + R_λ(i) r.
     for (i, b) in model.bodies.iter().enumerate() {
         let (s, c) = (q[i].sin(), q[i].cos());
         let local = madd(
@@ -225,15 +435,15 @@ fn crba<T: IScalar>(model: &Model, q: &[T]) -> Vec<T> {
             &mscale(&m3(&b.ek2), T::cst(1.0) - c),
         );
         let (r, p) = match b.parent {
-            Some(k) => (
-                mm(&rot[k], &local),
-                add(&pos[k], &mv(&rot[k], &v3(&b.r_tree))),
+            Some(j) => (
+                mm(&k.rot[j], &local),
+                add(&k.pos[j], &mv(&k.rot[j], &v3(&b.r_tree))),
             ),
             None => (local, v3(&b.r_tree)),
         };
         let z = mv(&r, &v3(&b.axis));
-        s_lin.push(cross(&p, &z));
-        s_ang.push(z);
+        k.s_lin.push(cross(&p, &z));
+        k.s_ang.push(z);
         let inertia = if b.mass == 0.0 && b.inertia_com == Matrix3::zeros() {
             IInertia::zero()
         } else {
@@ -241,10 +451,21 @@ fn crba<T: IScalar>(model: &Model, q: &[T]) -> Vec<T> {
             let icw = mm(&mm(&r, &m3(&b.inertia_com)), &mt(&r));
             IInertia::from_com(T::cst(b.mass), &cw, &icw)
         };
-        rot.push(r);
-        pos.push(p);
-        comp.push(inertia);
+        k.rot.push(r);
+        k.pos.push(p);
+        k.inertia.push(inertia);
     }
+    k
+}
+
+/// The CRBA over any [`IScalar`]: `D(q)` row-major.
+fn crba<T: IScalar>(model: &Model, q: &[T]) -> Vec<T> {
+    crba_from(model, &kinematics(model, q))
+}
+
+pub(crate) fn crba_from<T: IScalar>(model: &Model, k: &Kinematics<T>) -> Vec<T> {
+    let n = model.dof();
+    let mut comp = k.inertia.clone();
     // Composite inertias, leaves first.
     for i in (0..n).rev() {
         if let Some(p) = model.bodies[i].parent {
@@ -255,17 +476,122 @@ fn crba<T: IScalar>(model: &Model, q: &[T]) -> Vec<T> {
     // CRBA: D_ii = S_iᵀ I^c_i S_i, D_ik = D_ki = S_kᵀ I^c_i S_i for ancestors k.
     let mut d = vec![T::cst(0.0); n * n];
     for i in 0..n {
-        let (fa, fl) = comp[i].mul(&s_ang[i], &s_lin[i]);
-        d[i * n + i] = dot(&s_ang[i], &fa) + dot(&s_lin[i], &fl);
+        let (fa, fl) = comp[i].mul(&k.s_ang[i], &k.s_lin[i]);
+        d[i * n + i] = dot(&k.s_ang[i], &fa) + dot(&k.s_lin[i], &fl);
         let mut j = model.bodies[i].parent;
-        while let Some(k) = j {
-            let v = dot(&s_ang[k], &fa) + dot(&s_lin[k], &fl);
-            d[i * n + k] = v;
-            d[k * n + i] = v;
-            j = model.bodies[k].parent;
+        while let Some(a) = j {
+            let v = dot(&k.s_ang[a], &fa) + dot(&k.s_lin[a], &fl);
+            d[i * n + a] = v;
+            d[a * n + i] = v;
+            j = model.bodies[a].parent;
         }
     }
     d
+}
+
+/// Inverse dynamics by RNEA in world coordinates (the same maths as [`crate::rbd::rnea`]):
+/// `τ = D(q) q̈ + C(q, q̇) q̇ + G(q)`, with gravity when `gravity` is true.
+pub(crate) fn rnea_from<T: IScalar>(
+    model: &Model,
+    k: &Kinematics<T>,
+    qd: &[T],
+    qdd: &[T],
+    gravity: bool,
+) -> Vec<T> {
+    let n = model.dof();
+    let zero = T::cst(0.0);
+    let a_root_lin: V3<T> = if gravity {
+        std::array::from_fn(|i| T::cst(-model.gravity[i]))
+    } else {
+        [zero; 3]
+    };
+    let mut v: Vec<(V3<T>, V3<T>)> = Vec::with_capacity(n);
+    let mut f: Vec<(V3<T>, V3<T>)> = Vec::with_capacity(n);
+    let mut a: Vec<(V3<T>, V3<T>)> = Vec::with_capacity(n);
+    for (i, b) in model.bodies.iter().enumerate() {
+        let sq = (scale(&k.s_ang[i], qd[i]), scale(&k.s_lin[i], qd[i]));
+        let (vp, ap) = match b.parent {
+            Some(j) => (v[j], a[j]),
+            None => (([zero; 3], [zero; 3]), ([zero; 3], a_root_lin)),
+        };
+        let vi = (add(&vp.0, &sq.0), add(&vp.1, &sq.1));
+        // a_i = a_λ + v_i ×ₘ S q̇ + S q̈; (ω, v) ×ₘ (m_ω, m_v) = (ω × m_ω, ω × m_v + v × m_ω)
+        let cm = (
+            cross(&vi.0, &sq.0),
+            add(&cross(&vi.0, &sq.1), &cross(&vi.1, &sq.0)),
+        );
+        let ai = (
+            add(&add(&ap.0, &cm.0), &scale(&k.s_ang[i], qdd[i])),
+            add(&add(&ap.1, &cm.1), &scale(&k.s_lin[i], qdd[i])),
+        );
+        // f_i = I a + v ×* I v; (ω, v) ×* (n, f) = (ω × n + v × f, ω × f)
+        let iv = k.inertia[i].mul(&vi.0, &vi.1);
+        let ia = k.inertia[i].mul(&ai.0, &ai.1);
+        let cf = (
+            add(&cross(&vi.0, &iv.0), &cross(&vi.1, &iv.1)),
+            cross(&vi.0, &iv.1),
+        );
+        f.push((add(&ia.0, &cf.0), add(&ia.1, &cf.1)));
+        v.push(vi);
+        a.push(ai);
+    }
+    let mut tau = vec![zero; n];
+    for i in (0..n).rev() {
+        tau[i] = dot(&k.s_ang[i], &f[i].0) + dot(&k.s_lin[i], &f[i].1);
+        if let Some(p) = model.bodies[i].parent {
+            let fi = f[i];
+            f[p] = (add(&f[p].0, &fi.0), add(&f[p].1, &fi.1));
+        }
+    }
+    tau
+}
+
+/// World position of a point fixed in body `i` (local coordinates `local`).
+pub(crate) fn point_position<T: IScalar>(
+    k: &Kinematics<T>,
+    i: usize,
+    local: &Vector3<f64>,
+) -> V3<T> {
+    add(&k.pos[i], &mv(&k.rot[i], &v3(local)))
+}
+
+/// The world Jacobian `∂p/∂q` (3 × n, column-major per joint) of a world point `p` moving
+/// with body `i`: column `j` is `z_j × p + p_j × z_j` for the joints `j` on the path to the
+/// root, zero elsewhere.
+pub(crate) fn point_jacobian<T: IScalar>(
+    model: &Model,
+    k: &Kinematics<T>,
+    i: usize,
+    p: &V3<T>,
+) -> Vec<V3<T>> {
+    let zero = T::cst(0.0);
+    let mut cols = vec![[zero; 3]; model.dof()];
+    let mut j = Some(i);
+    while let Some(b) = j {
+        cols[b] = add(&k.s_lin[b], &cross(&k.s_ang[b], p));
+        j = model.bodies[b].parent;
+    }
+    cols
+}
+
+/// `Σ_i m_i ∂c_i/∂q` (3 × n): the total mass times the CoM Jacobian, without a division.
+pub(crate) fn mass_weighted_com_jacobian<T: IScalar>(
+    model: &Model,
+    k: &Kinematics<T>,
+) -> Vec<V3<T>> {
+    let zero = T::cst(0.0);
+    let mut out = vec![[zero; 3]; model.dof()];
+    for (i, b) in model.bodies.iter().enumerate() {
+        if b.mass == 0.0 {
+            continue;
+        }
+        let c = point_position(k, i, &b.com);
+        let m = T::cst(b.mass);
+        for (o, col) in out.iter_mut().zip(point_jacobian(model, k, i, &c)) {
+            *o = add(o, &scale(&col, m));
+        }
+    }
+    out
 }
 
 fn check_dim(model: &Model, len: usize) -> Result<(), IntervalError> {
@@ -455,5 +781,115 @@ mod tests {
             .count();
         assert!(nonzero > 100, "only {nonzero} non-negligible partials");
         assert!(worst < 1e-7, "worst |dual − central difference| {worst:e}");
+    }
+
+    /// Interval RNEA, the point Jacobian of the swing foot and the mass-weighted CoM Jacobian
+    /// contain the float algorithms' values on points and small boxes of the biped.
+    #[test]
+    fn rnea_and_jacobians_contain_the_float_algorithms() {
+        let model = biped3d();
+        let n = model.dof();
+        let foot = Vector3::new(0.0, 0.0, -0.40);
+        let tibia = model.body_index("swing_tibia").unwrap();
+        for case in 0..3 {
+            let f = |i: usize, s: f64| ((i as f64 + 1.0) * (case as f64 * 0.7 + s)).sin();
+            let q: Vec<f64> = (0..n).map(|i| 0.4 * f(i, 0.3)).collect();
+            let qd: Vec<f64> = (0..n).map(|i| 1.5 * f(i, 1.1)).collect();
+            let qdd: Vec<f64> = (0..n).map(|i| 20.0 * f(i, 2.3)).collect();
+            let mut ws = Workspace::<f64>::new(&model);
+            let dv = |v: &[f64]| DVector::from_column_slice(v);
+            let mut tau = DVector::zeros(n);
+            crate::rbd::rnea(&model, &dv(&q), &dv(&qd), &dv(&qdd), &mut ws, &mut tau);
+            let mut jf = nalgebra::Matrix3xX::zeros(n);
+            crate::rbd::point_jacobian(&model, &dv(&q), tibia, &foot, &mut ws, &mut jf);
+            let mut jc = nalgebra::Matrix3xX::zeros(n);
+            crate::rbd::com_jacobian(&model, &dv(&q), &mut ws, &mut jc);
+            let mass = model.total_mass();
+            for r in [0.0, 1e-6] {
+                let b = |v: &[f64]| -> Vec<Interval> {
+                    v.iter().map(|&x| Interval::centered(x, r)).collect()
+                };
+                let k = kinematics(&model, &b(&q));
+                let it = rnea_from(&model, &k, &b(&qd), &b(&qdd), true);
+                let p = point_position(&k, tibia, &foot);
+                let ij = point_jacobian(&model, &k, tibia, &p);
+                let ic = mass_weighted_com_jacobian(&model, &k);
+                let tol = |x: f64| 1e-10 * (1.0 + x.abs());
+                for i in 0..n {
+                    assert!(
+                        it[i].inflate(tol(tau[i])).contains(tau[i]),
+                        "τ{i}: {:?} vs {}",
+                        it[i],
+                        tau[i]
+                    );
+                    for a in 0..3 {
+                        assert!(
+                            ij[i][a].inflate(tol(jf[(a, i)])).contains(jf[(a, i)]),
+                            "J_foot"
+                        );
+                        let m = mass * jc[(a, i)];
+                        assert!(ic[i][a].inflate(tol(m)).contains(m), "m J_c");
+                    }
+                }
+                if r == 0.0 {
+                    assert!(
+                        it.iter().all(|x| x.width() < 1e-9 * (1.0 + x.mag())),
+                        "point RNEA too wide"
+                    );
+                }
+            }
+        }
+    }
+
+    /// `IDual` and `IHyper` through every [`IReal`] operation agree with central differences
+    /// of the float function (first and second directional derivatives).
+    #[test]
+    fn dual_and_hyper_dual_derivatives_match_differences() {
+        fn f<T: IReal>(x: T, y: T) -> T {
+            let a = x.sin() * y;
+            let b = (T::cst(1.0) + x * x).div(T::cst(2.0) + y.cos()).unwrap();
+            a + b.tanh() + (x * y).atan() + (T::cst(2.0) + x).sqrt().unwrap()
+        }
+        let ff = |x: f64, y: f64| -> f64 { f(Interval::point(x), Interval::point(y)).mid() };
+        let (x0, y0) = (0.37, -0.81);
+        let (u, w) = ([1.0, 0.5], [-0.3, 1.0]);
+        let e = 1e-4;
+        let g = |t: f64, s: f64| ff(x0 + t * u[0] + s * w[0], y0 + t * u[1] + s * w[1]);
+        let d1 = (g(e, 0.0) - g(-e, 0.0)) / (2.0 * e);
+        let d2 = (g(e, e) - g(e, -e) - g(-e, e) + g(-e, -e)) / (4.0 * e * e);
+        let dx = IDual::<1> {
+            v: Interval::point(x0),
+            d: [Interval::point(u[0])],
+        };
+        let dy = IDual::<1> {
+            v: Interval::point(y0),
+            d: [Interval::point(u[1])],
+        };
+        let dd = f(dx, dy).d[0];
+        assert!((dd.mid() - d1).abs() < 1e-7, "dual {dd:?} vs {d1}");
+        let hx = IHyper {
+            v: Interval::point(x0),
+            a: Interval::point(u[0]),
+            b: Interval::point(w[0]),
+            ab: Interval::ZERO,
+        };
+        let hy = IHyper {
+            v: Interval::point(y0),
+            a: Interval::point(u[1]),
+            b: Interval::point(w[1]),
+            ab: Interval::ZERO,
+        };
+        let h = f(hx, hy);
+        assert!(
+            (h.a.mid() - d1).abs() < 1e-7,
+            "hyper first {:?} vs {d1}",
+            h.a
+        );
+        assert!(
+            (h.ab.mid() - d2).abs() < 1e-5,
+            "hyper second {:?} vs {d2}",
+            h.ab
+        );
+        assert!(h.ab.width() < 1e-12, "{:?}", h.ab);
     }
 }
