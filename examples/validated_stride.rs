@@ -1,0 +1,117 @@
+//! A validated stride of a built-in gait over a box, checked against float strides and the
+//! reference certificate's fitted map:
+//! `cargo run --release --example validated_stride -- <gait 0|1|2> <radius> [h_max] [tol] [dz0 dz1]`
+//! (a box of that radius about z*p + dz).
+use safeswitch::biped::{Biped, ConstantForce, GaitFile, StepOptions, stride};
+use safeswitch::interval::biped::{RationalMap, ValidatedGait};
+use safeswitch::interval::{FlowOptions, Interval};
+use std::time::Instant;
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let arg = |i: usize, d: f64| args.get(i).map_or(d, |s| s.parse().expect("a number"));
+    let (gi, r) = (arg(1, 0.0) as usize, arg(2, 1e-5));
+    let opts = FlowOptions {
+        h_init: arg(3, 1.0 / 256.0),
+        h_max: arg(3, 1.0 / 256.0),
+        centre_tol: arg(4, 1e-10),
+        ..FlowOptions::default()
+    };
+    let biped = Biped::builtin();
+    let (_, gaits) = GaitFile::builtin().gaits(&biped).expect("built-in gaits");
+    let g = &gaits[gi];
+    let vg = ValidatedGait::new(&biped, &g.steps).expect("yaw-invariant model");
+    let zs = [
+        g.fixed_point[0] + arg(5, 0.0),
+        g.fixed_point[1] + arg(6, 0.0),
+    ];
+    let z = [Interval::centered(zs[0], r), Interval::centered(zs[1], r)];
+    let t = Instant::now();
+    let b = match vg.stride(z, &opts) {
+        Ok(b) => b,
+        Err(e) => {
+            println!(
+                "{}: FAILED after {:.1} s: {e}",
+                g.name,
+                t.elapsed().as_secs_f64()
+            );
+            std::process::exit(1);
+        }
+    };
+    let el = t.elapsed().as_secs_f64();
+    println!(
+        "{} r = {r:e}: {el:.1} s, {} steps, hull widths {:.3e} {:.3e}, err radii {:.3e} {:.3e}",
+        g.name,
+        b.steps,
+        b.hull[0].width(),
+        b.hull[1].width(),
+        b.err[0].rad(),
+        b.err[1].rad()
+    );
+    let mut inside = 0;
+    let n = 100;
+    for k in 0..n {
+        // a deterministic low-discrepancy spread over the box, corners included
+        let u = [(k % 10) as f64 / 9.0, (k / 10) as f64 / 9.0];
+        let zz = [
+            z[0].lo() + u[0] * z[0].width(),
+            z[1].lo() + u[1] * z[1].width(),
+        ];
+        let f = stride(
+            &biped,
+            &g.steps,
+            zz,
+            &ConstantForce::default(),
+            &StepOptions::default(),
+        )
+        .expect("float stride");
+        let lin = |c: usize| {
+            Interval::point(b.center[c])
+                + Interval::point(b.c[c][0])
+                    * (Interval::point(zz[0]) - Interval::point(z[0].mid()))
+                + Interval::point(b.c[c][1])
+                    * (Interval::point(zz[1]) - Interval::point(z[1].mid()))
+                + b.err[c]
+        };
+        if lin(0).contains(f.z[0]) && lin(1).contains(f.z[1]) {
+            inside += 1;
+        }
+    }
+    println!("float strides inside the affine enclosure: {inside}/{n}");
+    let cert = std::path::Path::new("certificates/biped3d.json");
+    if let Ok(text) = std::fs::read(cert) {
+        use base64::Engine;
+        let doc: serde_json::Value = serde_json::from_slice(&text).expect("json");
+        let payload: serde_json::Value = serde_json::from_slice(
+            &base64::engine::general_purpose::STANDARD
+                .decode(doc["payload"].as_str().expect("payload"))
+                .expect("base64"),
+        )
+        .expect("payload json");
+        let map = RationalMap::from_json(&payload["primitives"][gi]["map"]).expect("map");
+        let res = map.residual(&b).expect("residual");
+        let lin = |c: usize| {
+            let mut acc = num_rational::BigRational::from_integer(0.into());
+            let zq = zs.map(|x| num_rational::BigRational::from_float(x).unwrap());
+            for (coef, e) in &map.terms[c] {
+                acc += coef
+                    * num_traits::pow(zq[0].clone(), e[0] as usize)
+                    * num_traits::pow(zq[1].clone(), e[1] as usize);
+            }
+            safeswitch::rational::to_f64(&acc)
+        };
+        let f = stride(
+            &biped,
+            &g.steps,
+            zs,
+            &ConstantForce::default(),
+            &StepOptions::default(),
+        )
+        .expect("float stride");
+        let float_res = (f.z[0] - lin(0)).hypot(f.z[1] - lin(1));
+        println!(
+            "residual of the certified map over the box: ≤ {:.3e} (at the centre ≥ {:.3e}); float residual at the centre {:.3e}",
+            res.upper, res.lower, float_res
+        );
+    }
+}

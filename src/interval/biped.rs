@@ -1,0 +1,1126 @@
+//! Validated enclosure of the biped's restricted Poincaré map `ρ_p` over a box of `z`
+//! (issue 15): the closed loop of `src/biped` — impact, relabelling, the event controller's
+//! update, the post-impact correction and the zero dynamics to the next touchdown, twice —
+//! evaluated in outward-rounded interval arithmetic and integrated by the Lohner method of
+//! [`super::flow`].
+//!
+//! **State.** `x = (θ, q̇1, q̇2, w1, w2, u1, u2)`: the phase `θ = q2`, the two zero-dynamics
+//! velocities, the pre-impact `z = w` of the current step (it fixes the post-impact
+//! correction) and the stride's input `z = u` (it fixes the event controller's update of the
+//! constraints for both steps). `w` and `u` are constant along a step. The stance yaw `q1` is
+//! left out: joint 1 turns about the world vertical, gravity is vertical, so `D`, the bias,
+//! the foot height and the impact are invariant under `q1` (checked on the model in
+//! [`ValidatedGait::new`]) and `ρ_p` does not depend on it (`src/biped/stride.rs`).
+//!
+//! **One step** = phase A (corrected constraints, `σ < 1`) up to the surface `σ = 1`
+//! (`s = CORRECTION_SPAN`, where the correction spline ends; it is C² there, and each phase
+//! uses a polynomial field), then phase B (nominal constraints) up to the touchdown
+//! `foot_z = 0`, then the impact. The touchdown is armed from `s ≥ IMPACT_ARMED = σ = 1`, so
+//! phase B's first crossing is the float code's event. Before the touchdown the foot height
+//! is negative on no enclosure of phase B (the event machinery verifies `g < 0` on every
+//! step), so no early touchdown is missed there.
+//!
+//! What is *not* validated here (only sampled, as before): the scuff, knee and normal-force
+//! conditions of phase A (the robot falls there in no sample of the fitted region). See
+//! `proofs/validated-numerics.md` §9.
+
+#![allow(clippy::needless_range_loop)] // joint, row and column indices run over several parallel arrays
+
+use super::flow::{
+    self, EventFunction, FlowError, FlowOptions, IntervalField, IntervalMap, LohnerSet,
+};
+use super::linalg::{self, IMatrix, IVec, vmid, vpoint};
+use super::rbd::{
+    IDual, IHyper, IReal, IScalar, crba_from, kinematics, mass_weighted_com_jacobian,
+    point_jacobian, point_position, rnea_from,
+};
+use super::tape::{Tape, record};
+use super::{Interval, IntervalError};
+use crate::biped::Biped;
+use crate::biped::constraints::{CORRECTION_SPAN, DEGREE, NA, StepConstraints};
+use crate::biped::dynamics::{IMPACT_ARMED, PHASE_MAX, THETA_DOT_MIN};
+use crate::biped::event::{CONTROL_BUMP, EventLaw};
+use crate::biped::model::MIRRORED;
+use crate::biped::stride::GaitSteps;
+use nalgebra::DMatrix;
+use num_rational::BigRational;
+
+/// Dimension of the validated state `(θ, q̇1, q̇2, w1, w2, u1, u2)`.
+pub const DIM: usize = 7;
+/// Order of the Taylor method (series length `TAYLOR_LEN`).
+pub const TAYLOR_ORDER: usize = 12;
+type R<T> = Result<T, IntervalError>;
+
+/// A gait prepared for validated strides.
+pub struct ValidatedGait<'a> {
+    pub biped: &'a Biped,
+    pub gait: &'a GaitSteps,
+}
+
+/// Which part of a step.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Phase {
+    /// `σ < 1`: nominal plus correction.
+    Corrected,
+    /// `σ ≥ 1`: nominal only.
+    Nominal,
+}
+
+/// What the step's field needs besides the state.
+struct Step<'a> {
+    biped: &'a Biped,
+    base: &'a StepConstraints,
+    law: Option<&'a EventLaw>,
+    /// 0 for the first step of the stride, 1 for the second (selects the law's direction).
+    index: usize,
+    /// Post-impact configuration (relabelled), `q1` ignored.
+    q_plus: [Interval; 9],
+    /// Post-impact (relabelled) velocity = `K w`.
+    k: [[Interval; 2]; 9],
+    phase: Phase,
+    /// Propagate with the order-2 Taylor polynomial (needs `D²f`, by hyper-duals).
+    order2: bool,
+    /// Order `K` of the Taylor method for the centre (0: off).
+    taylor: usize,
+    /// The field recorded for the Taylor method (on first use).
+    tape: std::cell::OnceCell<Tape>,
+}
+
+fn lift<T: IReal>(x: Interval) -> T {
+    T::from_interval(x)
+}
+
+/// The constraint values `h, h', h''` (per θ) at `θ`, for the stride input `u`.
+struct Cv<T> {
+    h: [T; NA],
+    dh: [T; NA],
+    ddh: [T; NA],
+}
+
+/// Bézier value and first two `s`-derivatives (de Casteljau, as `src/biped/bezier.rs`; the
+/// coefficient differences are enclosed exactly, not rounded).
+fn bezier<T: IReal>(alpha: &[f64; DEGREE + 1], s: T) -> (T, T, T) {
+    let one = T::cst(1.0);
+    let cast = |c: &[Interval]| -> T {
+        let mut b: Vec<T> = c.iter().map(|&x| lift(x)).collect();
+        let m = b.len();
+        for r in 1..m {
+            for k in 0..m - r {
+                b[k] = (one - s) * b[k] + s * b[k + 1];
+            }
+        }
+        b[0]
+    };
+    let m = DEGREE as f64;
+    let a: Vec<Interval> = alpha.iter().map(|&x| Interval::point(x)).collect();
+    let d1: Vec<Interval> = (0..DEGREE).map(|k| a[k + 1] - a[k]).collect();
+    let d2: Vec<Interval> = (0..DEGREE - 1).map(|k| d1[k + 1] - d1[k]).collect();
+    (
+        cast(&a),
+        T::cst(m) * cast(&d1),
+        T::cst(m * (m - 1.0)) * cast(&d2),
+    )
+}
+
+impl Step<'_> {
+    fn span(&self) -> Interval {
+        Interval::point(self.base.theta_minus) - Interval::point(self.base.theta_plus)
+    }
+
+    /// The event controller's parameters `a_i(u)` times the knob directions: the per-joint
+    /// amplitude `c_j(u)` of the bump `CONTROL_BUMP` added to the step's coefficients.
+    fn bump_amplitudes<T: IReal>(&self, u: [T; 2]) -> R<[T; NA]> {
+        let zero = T::cst(0.0);
+        let mut c = [zero; NA];
+        let Some(law) = self.law else {
+            return Ok(c);
+        };
+        let du = [u[0] - T::cst(law.z_star[0]), u[1] - T::cst(law.z_star[1])];
+        for (dir, g) in law.directions.iter().zip(&law.gain) {
+            let lin = T::cst(g[0]) * du[0] + T::cst(g[1]) * du[1];
+            let a = match law.limit {
+                Some(l) => T::cst(l) * lin.div(T::cst(l))?.tanh(),
+                None => lin,
+            };
+            for (cj, &dj) in c.iter_mut().zip(&dir[self.index]) {
+                if dj != 0.0 {
+                    *cj = *cj + a * T::cst(dj);
+                }
+            }
+        }
+        Ok(c)
+    }
+
+    /// Nominal constraint values at `θ` (the event controller's update included).
+    fn nominal<T: IReal>(&self, theta: T, amp: &[T; NA]) -> R<Cv<T>> {
+        let span: T = lift(self.span());
+        let s = (theta - T::cst(self.base.theta_plus)).div(span)?;
+        let (b, bd, bdd) = bezier(&CONTROL_BUMP, s);
+        let zero = T::cst(0.0);
+        let mut out = Cv {
+            h: [zero; NA],
+            dh: [zero; NA],
+            ddh: [zero; NA],
+        };
+        let span2 = span * span;
+        for j in 0..NA {
+            let (v, d, dd) = bezier(&self.base.alpha[j], s);
+            out.h[j] = v + amp[j] * b;
+            out.dh[j] = (d + amp[j] * bd).div(span)?;
+            out.ddh[j] = (dd + amp[j] * bdd).div(span2)?;
+        }
+        Ok(out)
+    }
+
+    /// The constraint values of the phase at `θ`, for `w` and `u`.
+    fn constraints<T: IReal>(&self, theta: T, w: [T; 2], amp: &[T; NA]) -> R<Cv<T>> {
+        let mut out = self.nominal(theta, amp)?;
+        if self.phase == Phase::Nominal {
+            return Ok(out);
+        }
+        // correction_for: y0 = q⁺_a − h(θ⁺), v0 = q̇⁺_a / θ̇⁺ − h'(θ⁺), q̇⁺ = K w
+        let tp: T = lift(self.q_plus[1]);
+        let at_plus = self.nominal(tp, amp)?;
+        let kw = |i: usize| lift::<T>(self.k[i][0]) * w[0] + lift::<T>(self.k[i][1]) * w[1];
+        let theta_dot_plus = kw(1);
+        let dc: T = lift(self.span() * Interval::point(CORRECTION_SPAN));
+        let sigma = (theta - T::cst(self.base.theta_plus)).div(dc)?;
+        let one = T::cst(1.0);
+        let wgt = one - sigma;
+        let w2 = wgt * wgt;
+        let w3 = w2 * wgt;
+        let f0 = w3 * (one + T::cst(3.0) * sigma);
+        let f0d = (T::cst(-12.0) * sigma * w2).div(dc)?;
+        let f0dd = (T::cst(-12.0) * wgt * (one - T::cst(3.0) * sigma)).div(dc * dc)?;
+        let f1 = sigma * w3 * dc;
+        let f1d = w2 * (one - T::cst(4.0) * sigma);
+        let f1dd = (T::cst(6.0) * wgt * (T::cst(2.0) * sigma - one)).div(dc)?;
+        for j in 0..NA {
+            let y0 = lift::<T>(self.q_plus[2 + j]) - at_plus.h[j];
+            let v0 = kw(2 + j).div(theta_dot_plus)? - at_plus.dh[j];
+            out.h[j] = out.h[j] + y0 * f0 + v0 * f1;
+            out.dh[j] = out.dh[j] + y0 * f0d + v0 * f1d;
+            out.ddh[j] = out.ddh[j] + y0 * f0dd + v0 * f1dd;
+        }
+        Ok(out)
+    }
+
+    /// The configuration on the constraint surface (`q1 = 0`).
+    fn config<T: IReal>(theta: T, cv: &Cv<T>) -> [T; 9] {
+        let mut q = [T::cst(0.0); 9];
+        q[1] = theta;
+        q[2..].copy_from_slice(&cv.h);
+        q
+    }
+
+    /// The zero-dynamics vector field at `x`.
+    fn field<T: IReal>(&self, x: &[T]) -> R<[T; DIM]> {
+        let (theta, v1, v2) = (x[0], x[1], x[2]);
+        let amp = self.bump_amplitudes([x[5], x[6]])?;
+        let cv = self.constraints(theta, [x[3], x[4]], &amp)?;
+        let q = Self::config(theta, &cv);
+        let mut qd = [T::cst(0.0); 9];
+        qd[0] = v1;
+        qd[1] = v2;
+        let mut qdd = [T::cst(0.0); 9];
+        let v22 = v2 * v2;
+        for a in 0..NA {
+            qd[2 + a] = cv.dh[a] * v2;
+            qdd[2 + a] = cv.ddh[a] * v22;
+        }
+        let m = &self.biped.model;
+        let kin = kinematics(m, &q);
+        let d = crba_from(m, &kin);
+        // RNEA(q, q̇, c) = D c + bias, c = h'' q̇2²
+        let tau = rnea_from(m, &kin, &qd, &qdd, true);
+        let n = 9;
+        let col2 =
+            |r: usize| (0..NA).fold(d[r * n + 1], |acc, a| acc + d[r * n + 2 + a] * cv.dh[a]);
+        let (a11, a12, a21, a22) = (d[0], col2(0), d[n], col2(1));
+        let zero = T::cst(0.0);
+        let (r1, r2) = (zero - tau[0], zero - tau[1]);
+        let det = a11 * a22 - a12 * a21;
+        let qdd1 = (r1 * a22 - a12 * r2).div(det)?;
+        let qdd2 = (a11 * r2 - a21 * r1).div(det)?;
+        Ok([v2, qdd1, qdd2, zero, zero, zero, zero])
+    }
+
+    /// The float code's stall fall: `θ̇ > THETA_DOT_MIN` on every box the flow is evaluated on
+    /// (the a-priori enclosures contain every trajectory, so this proves no stall).
+    fn check_stall(x: &[Interval]) -> R<()> {
+        if x[2].lo() <= THETA_DOT_MIN {
+            return Err(IntervalError::Domain {
+                op: "the phase rate above THETA_DOT_MIN (stall)",
+                arg: x[2],
+            });
+        }
+        Ok(())
+    }
+
+    fn tape(&self) -> R<&Tape> {
+        if let Some(t) = self.tape.get() {
+            return Ok(t);
+        }
+        let t = record(DIM, &[false, false, false, true, true, true, true], |r| {
+            self.field(r).map(|f| f.to_vec())
+        })?;
+        Ok(self.tape.get_or_init(|| t))
+    }
+
+    /// Swing-foot height at `x` (phase B only).
+    fn foot_height<T: IReal>(&self, x: &[T]) -> R<T> {
+        let amp = self.bump_amplitudes([x[5], x[6]])?;
+        let cv = self.constraints(x[0], [x[3], x[4]], &amp)?;
+        let q = Self::config(x[0], &cv);
+        let kin = kinematics(&self.biped.model, &q);
+        Ok(point_position(&kin, self.biped.swing_tibia, &self.biped.foot)[2])
+    }
+}
+
+fn duals(x: &[Interval]) -> [IDual<DIM>; DIM] {
+    std::array::from_fn(|j| IDual::var(x[j], j))
+}
+
+/// `f(X) ⊆ f(x̂) ∩ … + Df(X)(X − x̂)` (mean-value form), intersected with the naive value.
+fn centred(point: &[Interval], dual: &[IDual<DIM>], x: &[Interval]) -> IVec {
+    let c: Vec<f64> = vmid(x);
+    (0..point.len())
+        .map(|i| {
+            let mv = (0..DIM).fold(point[i], |acc, j| {
+                acc + dual[i].d[j] * (x[j] - Interval::point(c[j]))
+            });
+            mv.intersect(dual[i].v).unwrap_or(mv)
+        })
+        .collect()
+}
+
+/// Profile counters (ns) of the field's evaluations: eval, jacobian, D², Taylor.
+pub static PROFILE: [std::sync::atomic::AtomicU64; 4] =
+    [const { std::sync::atomic::AtomicU64::new(0) }; 4];
+
+fn timed<T>(i: usize, f: impl FnOnce() -> T) -> T {
+    let t = std::time::Instant::now();
+    let r = f();
+    PROFILE[i].fetch_add(
+        t.elapsed().as_nanos() as u64,
+        std::sync::atomic::Ordering::Relaxed,
+    );
+    r
+}
+
+impl IntervalField for Step<'_> {
+    fn dim(&self) -> usize {
+        DIM
+    }
+    fn eval(&self, x: &[Interval]) -> R<IVec> {
+        timed(0, || self.eval_inner(x))
+    }
+    fn jacobian(&self, x: &[Interval]) -> R<IMatrix> {
+        timed(1, || self.jacobian_inner(x))
+    }
+    fn taylor_order(&self) -> usize {
+        self.taylor
+    }
+    fn taylor(&self, x: &[Interval], order: usize) -> Option<R<Vec<IVec>>> {
+        timed(3, || self.taylor_inner(x, order))
+    }
+    fn second_derivative(&self, x: &[Interval], u: &[Interval], v: &[Interval]) -> Option<R<IVec>> {
+        timed(2, || self.second_inner(x, u, v))
+    }
+}
+
+impl Step<'_> {
+    fn eval_inner(&self, x: &[Interval]) -> R<IVec> {
+        Self::check_stall(x)?;
+        if x.iter().all(|v| v.is_point()) {
+            return Ok(self.field(x)?.to_vec());
+        }
+        let c = vpoint(&vmid(x));
+        let fc = self.field(&c)?;
+        let fd = self.field(&duals(x))?;
+        Ok(centred(&fc, &fd, x))
+    }
+    fn jacobian_inner(&self, x: &[Interval]) -> R<IMatrix> {
+        Self::check_stall(x)?;
+        let fd = self.field(&duals(x))?;
+        Ok(IMatrix::from_fn(DIM, DIM, |i, j| fd[i].d[j]))
+    }
+    fn taylor_inner(&self, x: &[Interval], order: usize) -> Option<R<Vec<IVec>>> {
+        if self.taylor == 0 {
+            return None;
+        }
+        Some(
+            Self::check_stall(x)
+                .and_then(|_| self.tape())
+                .and_then(|t| t.solution_coefficients(x, order)),
+        )
+    }
+    fn second_inner(&self, x: &[Interval], u: &[Interval], v: &[Interval]) -> Option<R<IVec>> {
+        if !self.order2 {
+            return None;
+        }
+        if let Err(e) = Self::check_stall(x) {
+            return Some(Err(e));
+        }
+        let h: Vec<IHyper> = (0..DIM)
+            .map(|j| IHyper {
+                v: x[j],
+                a: u[j],
+                b: v[j],
+                ab: Interval::ZERO,
+            })
+            .collect();
+        Some(self.field(&h).map(|f| f.iter().map(|y| y.ab).collect()))
+    }
+}
+
+/// The end of phase A: `σ − 1 = 0`.
+struct SigmaEvent<'a>(&'a Step<'a>);
+
+impl EventFunction for SigmaEvent<'_> {
+    fn eval(&self, x: &[Interval]) -> R<Interval> {
+        let dc = self.0.span() * Interval::point(CORRECTION_SPAN);
+        Ok((x[0] - Interval::point(self.0.base.theta_plus)).checked_div(dc)? - Interval::ONE)
+    }
+    fn gradient(&self, _x: &[Interval]) -> R<IVec> {
+        let dc = self.0.span() * Interval::point(CORRECTION_SPAN);
+        let mut g = vec![Interval::ZERO; DIM];
+        g[0] = Interval::ONE.checked_div(dc)?;
+        Ok(g)
+    }
+}
+
+/// The touchdown: `−foot_z = 0` (crossed upwards).
+struct FootEvent<'a>(&'a Step<'a>);
+
+impl EventFunction for FootEvent<'_> {
+    fn eval(&self, x: &[Interval]) -> R<Interval> {
+        if x.iter().all(|v| v.is_point()) {
+            return Ok(-self.0.foot_height(x)?);
+        }
+        let c = vpoint(&vmid(x));
+        let fc = self.0.foot_height(&c)?;
+        let fd = self.0.foot_height(&duals(x))?;
+        Ok(-centred(&[fc], &[fd], x)[0])
+    }
+    fn gradient(&self, x: &[Interval]) -> R<IVec> {
+        let fd = self.0.foot_height(&duals(x))?;
+        Ok(fd.d.iter().map(|&d| -d).collect())
+    }
+}
+
+/// The identity map (phase A → phase B).
+struct Identity;
+
+impl IntervalMap for Identity {
+    fn eval(&self, x: &[Interval]) -> R<IVec> {
+        Ok(x.to_vec())
+    }
+    fn jacobian(&self, x: &[Interval]) -> R<IMatrix> {
+        Ok(IMatrix::identity(x.len()))
+    }
+}
+
+/// The impact at a pre-impact configuration box with pre-impact velocity `B z` (`B` 9×2):
+/// the relabelled post-impact configuration, `K` with relabelled `q̇⁺ = K z`, and the linear
+/// maps of the old stance foot's lift-off velocity and of the ground impulse.
+pub struct ImpactMap {
+    pub q: [Interval; 9],
+    pub k: [[Interval; 2]; 9],
+    pub liftoff: [[Interval; 2]; 3],
+    pub impulse: [[Interval; 2]; 3],
+}
+
+/// The rigid impact in extended coordinates (`src/biped/model.rs::Biped::impact`) over a box
+/// of configurations, by two verified 15×15 solves, and the relabelling with its velocity
+/// map by interval duals in the two directions of `B`.
+pub fn impact_map(biped: &Biped, q: &[Interval; 9], b: &[[Interval; 2]; 9]) -> R<ImpactMap> {
+    let m = &biped.model;
+    let kin = kinematics(m, q);
+    let d = crba_from(m, &kin);
+    let mjc = mass_weighted_com_jacobian(m, &kin);
+    let foot = point_position(&kin, biped.swing_tibia, &biped.foot);
+    let jf = point_jacobian(m, &kin, biped.swing_tibia, &foot);
+    let mass = m
+        .bodies
+        .iter()
+        .fold(Interval::ZERO, |acc, b| acc + Interval::point(b.mass));
+    // [D_e  −E₂ᵀ; E₂  0] [q̇_e⁺; F] = [D_e q̇_e⁻; 0], D_e = [[m I, m J_c], [m J_cᵀ, D]]
+    let mut a = IMatrix::zeros(15, 15);
+    for i in 0..3 {
+        a[(i, i)] = mass;
+        for j in 0..9 {
+            a[(i, 3 + j)] = mjc[j][i];
+            a[(3 + j, i)] = mjc[j][i];
+        }
+        a[(12 + i, i)] = Interval::ONE;
+        a[(i, 12 + i)] = -Interval::ONE;
+        for j in 0..9 {
+            a[(12 + i, 3 + j)] = jf[j][i];
+            a[(3 + j, 12 + i)] = -jf[j][i];
+        }
+    }
+    for i in 0..9 {
+        for j in 0..9 {
+            a[(3 + i, 3 + j)] = d[i * 9 + j];
+        }
+    }
+    let mut sols = Vec::with_capacity(2);
+    for k in 0..2 {
+        let mut rhs = vec![Interval::ZERO; 15];
+        for i in 0..3 {
+            rhs[i] = (0..9).fold(Interval::ZERO, |acc, j| acc + mjc[j][i] * b[j][k]);
+        }
+        for i in 0..9 {
+            rhs[3 + i] = (0..9).fold(Interval::ZERO, |acc, j| acc + d[i * 9 + j] * b[j][k]);
+        }
+        sols.push(linalg::solve(&a, &rhs)?);
+    }
+    // relabel_generic over duals seeded with the two post-impact velocity columns
+    let qq: [IDual<2>; 9] = std::array::from_fn(|i| IDual {
+        v: q[i],
+        d: [sols[0][3 + i], sols[1][3 + i]],
+    });
+    let kq = kinematics(m, &qq);
+    let r = kq.rot[biped.swing_tibia];
+    let pos = |x: IDual<2>, what: &'static str| -> R<IDual<2>> {
+        if x.v.lo() > 0.0 {
+            Ok(x)
+        } else {
+            Err(IntervalError::Domain { op: what, arg: x.v })
+        }
+    };
+    // yaw = atan2(r10, r00), pitch = atan2(−r20, √(r00² + r10²)), roll = atan2(r21, r22),
+    // each with a positive second argument, where atan2(y, x) = atan(y / x)
+    let r00 = pos(r[0][0], "relabel: yaw outside (−π/2, π/2)")?;
+    let r22 = pos(r[2][2], "relabel: roll outside (−π/2, π/2)")?;
+    let yaw = r[1][0].div(r00)?.atan();
+    let hyp = (r[0][0] * r[0][0] + r[1][0] * r[1][0]).sqrt()?;
+    let pitch = (IDual::cst(0.0) - r[2][0])
+        .div(pos(hyp, "relabel: pitch")?)?
+        .atan();
+    let roll = r[2][1].div(r22)?.atan();
+    let mut new = [yaw, pitch, roll, qq[8], qq[7], qq[6], qq[5], qq[4], qq[3]];
+    for &i in &MIRRORED {
+        new[i] = IDual::cst(0.0) - new[i];
+    }
+    let col = |rows: std::ops::Range<usize>| -> [[Interval; 2]; 3] {
+        std::array::from_fn(|i| [sols[0][rows.start + i], sols[1][rows.start + i]])
+    };
+    Ok(ImpactMap {
+        q: std::array::from_fn(|i| new[i].v),
+        k: std::array::from_fn(|i| new[i].d),
+        liftoff: col(0..3),
+        impulse: col(12..15),
+    })
+}
+
+/// The reset at a touchdown: impact at the pre-impact configuration of the step that ends,
+/// relabelling, and the next step's state `(θ⁺, K z, z, u)`.
+struct Touchdown<'a> {
+    ended: &'a Step<'a>,
+    /// Filled by `affine`: the impact over the set's hull (read back for the next step).
+    out: std::cell::RefCell<Option<ImpactMap>>,
+}
+
+impl Touchdown<'_> {
+    fn impact_over(&self, hull: &[Interval]) -> R<ImpactMap> {
+        let s = self.ended;
+        let amp = s.bump_amplitudes([hull[5], hull[6]])?;
+        let cv = s.constraints(hull[0], [hull[3], hull[4]], &amp)?;
+        let q = Step::config(hull[0], &cv);
+        let mut b = [[Interval::ZERO; 2]; 9];
+        b[0][0] = Interval::ONE;
+        b[1][1] = Interval::ONE;
+        for a in 0..NA {
+            b[2 + a][1] = cv.dh[a];
+        }
+        impact_map(s.biped, &q, &b)
+    }
+}
+
+impl Touchdown<'_> {
+    /// The touchdown states satisfy `foot_z(θ, u) = 0`: narrow `θ` by interval Newton,
+    /// `θ ∈ θ̂ − foot_z(θ̂, [u]) / ∂θ foot_z([θ], [u])` (mean-value theorem; every root in the
+    /// hull stays). Without this, the impact over the hull's `θ` (width ~1e-6, from the
+    /// flow's wrapping) is ~10³× wider than over the true touchdown angles.
+    fn contract(&self, hull: &[Interval]) -> R<IVec> {
+        let mut x = hull.to_vec();
+        for _ in 0..3 {
+            let dg = self.ended.foot_height(&duals(&x))?.d[0];
+            let mut xc = x.clone();
+            xc[0] = Interval::point(x[0].mid());
+            let g = self.ended.foot_height(&xc)?;
+            let n = xc[0] - g.checked_div(dg)?;
+            match n.intersect(x[0]) {
+                Some(t) if t != x[0] => x[0] = t,
+                Some(_) => break,
+                None => {
+                    return Err(IntervalError::Domain {
+                        op: "a touchdown root in the crossing enclosure",
+                        arg: x[0],
+                    });
+                }
+            }
+        }
+        Ok(x)
+    }
+}
+
+impl IntervalMap for Touchdown<'_> {
+    fn eval(&self, _x: &[Interval]) -> R<IVec> {
+        Err(IntervalError::Dimension(
+            "Touchdown is used through `affine`".into(),
+        ))
+    }
+    fn jacobian(&self, _x: &[Interval]) -> R<IMatrix> {
+        Err(IntervalError::Dimension(
+            "Touchdown is used through `affine`".into(),
+        ))
+    }
+    /// For `x ∈ hull`: `R(x) = (θ⁺(θ, u), K(θ, u) z, z, u)` with `z = (x1, x2)`, so
+    /// `R(x) ∈ (θ⁺([θ], [u]), K([θ], [u]) ẑ, ẑ, û) + A (x − x̂)` with `A`'s θ column zero and
+    /// `A = [0; K; I; I]` on the `z` and `u` columns.
+    fn affine(&self, center: &[Interval], hull: &[Interval]) -> R<(IVec, IMatrix)> {
+        // the float code's overshoot fall: s < PHASE_MAX at the touchdown (s increases)
+        let s = self.ended;
+        let phase = (hull[0] - Interval::point(s.base.theta_plus)).checked_div(s.span())?;
+        if phase.hi() >= PHASE_MAX {
+            return Err(IntervalError::Domain {
+                op: "a touchdown before the phase limit",
+                arg: phase,
+            });
+        }
+        let hull = &self.contract(hull)?;
+        let imp = self.impact_over(hull)?;
+        check_impact(&imp, &[hull[1], hull[2]])?;
+        let zc = [center[1], center[2]];
+        let mut y = vec![Interval::ZERO; DIM];
+        y[0] = imp.q[1];
+        y[1] = imp.k[0][0] * zc[0] + imp.k[0][1] * zc[1];
+        y[2] = imp.k[1][0] * zc[0] + imp.k[1][1] * zc[1];
+        y[3] = zc[0];
+        y[4] = zc[1];
+        y[5] = center[5];
+        y[6] = center[6];
+        let mut a = IMatrix::zeros(DIM, DIM);
+        for r in 0..2 {
+            for c in 0..2 {
+                a[(1 + r, 1 + c)] = imp.k[r][c];
+            }
+        }
+        a[(3, 1)] = Interval::ONE;
+        a[(4, 2)] = Interval::ONE;
+        a[(5, 5)] = Interval::ONE;
+        a[(6, 6)] = Interval::ONE;
+        *self.out.borrow_mut() = Some(imp);
+        Ok((y, a))
+    }
+}
+
+/// The impact's own fall conditions over the velocity box `z`: a positive vertical impulse
+/// and a lift-off velocity `≥ 0` (`src/biped/stride.rs::step`).
+fn check_impact(imp: &ImpactMap, z: &[Interval; 2]) -> R<()> {
+    let lin = |row: &[Interval; 2]| row[0] * z[0] + row[1] * z[1];
+    let fz = lin(&imp.impulse[2]);
+    if fz.lo() <= 0.0 {
+        return Err(IntervalError::Domain {
+            op: "a positive vertical impact impulse",
+            arg: fz,
+        });
+    }
+    let vz = lin(&imp.liftoff[2]);
+    if vz.lo() < 0.0 {
+        return Err(IntervalError::Domain {
+            op: "lift-off of the old stance foot",
+            arg: vz,
+        });
+    }
+    Ok(())
+}
+
+/// Why a validated stride failed (no enclosure; the box may be split and tried again).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum StrideFailure {
+    #[error("step {step}, {part}: {err}")]
+    Flow {
+        step: usize,
+        part: &'static str,
+        err: FlowError,
+    },
+    #[error("{0}")]
+    Model(String),
+}
+
+/// The enclosure of `ρ_p(Z)`: `ρ_p(z) ∈ x̂ + C (z − ẑ) + E` for every `z ∈ Z`.
+#[derive(Clone, Debug)]
+pub struct StrideBox {
+    pub z: [Interval; 2],
+    /// `x̂` (the float centre of the image).
+    pub center: [f64; 2],
+    /// `C` (2×2, float).
+    pub c: [[f64; 2]; 2],
+    /// `E`: everything else (truncation, rounding, nonlinearity over the box).
+    pub err: [Interval; 2],
+    /// The interval hull of the image.
+    pub hull: [Interval; 2],
+    /// Validated integration steps (both steps, all phases).
+    pub steps: usize,
+    /// Enclosures of the two step durations.
+    pub durations: [Interval; 2],
+}
+
+impl StrideBox {
+    /// Whether the float `p` is inside the hull.
+    pub fn contains(&self, p: [f64; 2]) -> bool {
+        self.hull[0].contains(p[0]) && self.hull[1].contains(p[1])
+    }
+}
+
+impl<'a> ValidatedGait<'a> {
+    /// Checks the model's yaw invariance (joint 1 about the world vertical, gravity vertical).
+    pub fn new(biped: &'a Biped, gait: &'a GaitSteps) -> Result<Self, String> {
+        let b0 = &biped.model.bodies[0];
+        let axis = b0.e_tree * b0.axis;
+        let g = biped.model.gravity();
+        let vertical = axis.x == 0.0 && axis.y == 0.0 && axis.z.abs() == 1.0;
+        if b0.parent.is_some() || !vertical || g.x != 0.0 || g.y != 0.0 {
+            return Err(
+                "validated strides need the stance yaw joint about the world vertical and \
+                 vertical gravity (the map is then independent of q1)"
+                    .into(),
+            );
+        }
+        if CORRECTION_SPAN != IMPACT_ARMED {
+            return Err(
+                "validated strides split each step where the correction ends, which \
+                        must be where the touchdown is armed"
+                    .into(),
+            );
+        }
+        Ok(ValidatedGait { biped, gait })
+    }
+
+    fn step(&self, index: usize, imp: &ImpactMap, phase: Phase) -> Step<'a> {
+        Step {
+            biped: self.biped,
+            base: &self.gait.steps[index],
+            law: self.gait.control.as_ref(),
+            index,
+            q_plus: imp.q,
+            k: imp.k,
+            phase,
+            order2: true,
+            taylor: TAYLOR_ORDER,
+            tape: std::cell::OnceCell::new(),
+        }
+    }
+
+    /// The impact that starts a stride (`GaitSteps::pre_impact`: the base second step's end
+    /// posture at `θ⁻`, velocity `B z`), as linear maps of `z`.
+    pub fn first_impact(&self) -> R<ImpactMap> {
+        let c = &self.gait.steps[1];
+        let last = Step {
+            biped: self.biped,
+            base: c,
+            law: None,
+            index: 1,
+            q_plus: [Interval::ZERO; 9],
+            k: [[Interval::ZERO; 2]; 9],
+            phase: Phase::Nominal,
+            order2: true,
+            taylor: TAYLOR_ORDER,
+            tape: std::cell::OnceCell::new(),
+        };
+        let th = Interval::point(c.theta_minus);
+        let zero = [Interval::ZERO; NA];
+        let cv = last.nominal(th, &zero)?;
+        let q = Step::config(th, &cv);
+        let mut b = [[Interval::ZERO; 2]; 9];
+        b[0][0] = Interval::ONE;
+        b[1][1] = Interval::ONE;
+        for a in 0..NA {
+            b[2 + a][1] = cv.dh[a];
+        }
+        impact_map(self.biped, &q, &b)
+    }
+
+    /// Enclose `ρ_p` over the box `z`.
+    pub fn stride(&self, z: [Interval; 2], opts: &FlowOptions) -> Result<StrideBox, StrideFailure> {
+        let model = |e: IntervalError| StrideFailure::Model(e.to_string());
+        let imp = self.first_impact().map_err(model)?;
+        check_impact(&imp, &z).map_err(model)?;
+        // the initial set (θ⁺, K z, z, z): centre, C = [0; mid K; I; I], the rest in err
+        let zc = [z[0].mid(), z[1].mid()];
+        let r0: IVec = vec![z[0] - Interval::point(zc[0]), z[1] - Interval::point(zc[1])];
+        let mut exact = vec![Interval::ZERO; DIM];
+        exact[0] = imp.q[1];
+        for r in 0..2 {
+            exact[1 + r] =
+                imp.k[r][0] * Interval::point(zc[0]) + imp.k[r][1] * Interval::point(zc[1]);
+        }
+        for (i, &v) in zc.iter().enumerate() {
+            exact[3 + i] = Interval::point(v);
+            exact[5 + i] = Interval::point(v);
+        }
+        let center = vmid(&exact);
+        let mut cm = DMatrix::zeros(DIM, 2);
+        for r in 0..2 {
+            for k in 0..2 {
+                cm[(1 + r, k)] = imp.k[r][k].mid();
+            }
+            cm[(3 + r, r)] = 1.0;
+            cm[(5 + r, r)] = 1.0;
+        }
+        let mut err: IVec = (0..DIM)
+            .map(|i| exact[i] - Interval::point(center[i]))
+            .collect();
+        for r in 0..2 {
+            for k in 0..2 {
+                err[1 + r] += (imp.k[r][k] - Interval::point(cm[(1 + r, k)])) * r0[k];
+            }
+        }
+        let mut set = LohnerSet::affine(center, cm, r0, err);
+        let mut imp = imp;
+        let mut steps = 0;
+        let mut durations = [Interval::ZERO; 2];
+        for index in 0..2 {
+            let fail = |part: &'static str| {
+                move |err: FlowError| StrideFailure::Flow {
+                    step: index,
+                    part,
+                    err,
+                }
+            };
+            let a = self.step(index, &imp, Phase::Corrected);
+            let ea = flow::stride_set(&a, &SigmaEvent(&a), &Identity, set, opts)
+                .map_err(fail("phase A (σ < 1)"))?;
+            let b = self.step(index, &imp, Phase::Nominal);
+            let td = Touchdown {
+                ended: &b,
+                out: std::cell::RefCell::new(None),
+            };
+            let eb = if index == 0 {
+                flow::stride_set(&b, &FootEvent(&b), &td, ea.set, opts)
+            } else {
+                flow::stride_set(&b, &FootEvent(&b), &Identity, ea.set, opts)
+            }
+            .map_err(fail("phase B (to touchdown)"))?;
+            steps += ea.steps + eb.steps;
+            durations[index] = ea.time + eb.time;
+            set = eb.set;
+            if index == 0 {
+                imp = td
+                    .out
+                    .into_inner()
+                    .ok_or_else(|| StrideFailure::Model("no impact".into()))?;
+            }
+        }
+        // ρ_p(z) = (q̇1, q̇2) at the second touchdown: rows 1, 2 of the final set
+        let rows = [1usize, 2];
+        let bmat = IMatrix::from_f64(&set.basis);
+        let e: Vec<Interval> = rows
+            .iter()
+            .map(|&i| (0..DIM).fold(Interval::ZERO, |acc, j| acc + bmat[(i, j)] * set.r[j]))
+            .collect();
+        let c2: [[f64; 2]; 2] =
+            std::array::from_fn(|r| std::array::from_fn(|k| set.c[(rows[r], k)]));
+        let hull = set.hull();
+        Ok(StrideBox {
+            z,
+            center: [set.center[1], set.center[2]],
+            c: c2,
+            err: [e[0], e[1]],
+            hull: [hull[1], hull[2]],
+            steps,
+            durations,
+        })
+    }
+}
+
+/// A polynomial map `ℝ² → ℝ²` with exact rational coefficients, `p_c(z) = Σ c z₀ⁱ z₁ʲ`
+/// (a certificate's map, in absolute coordinates).
+#[derive(Clone, Debug)]
+pub struct RationalMap {
+    pub terms: [Vec<(BigRational, [u32; 2])>; 2],
+}
+
+/// The tightest float interval around a rational.
+pub fn enclose(q: &BigRational) -> Interval {
+    let mut lo = crate::rational::to_f64(q);
+    let mut hi = lo;
+    let below = |x: f64| BigRational::from_float(x).is_some_and(|r| &r <= q);
+    let above = |x: f64| BigRational::from_float(x).is_some_and(|r| &r >= q);
+    while !below(lo) {
+        lo = lo.next_down();
+    }
+    while !above(hi) {
+        hi = hi.next_up();
+    }
+    Interval::new(lo, hi)
+}
+
+/// A proven bound on the fit residual `|ρ_p(z) − p(z)|` (Euclidean) over a stride box.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ResidualBound {
+    /// `max_{z ∈ Z} |ρ_p(z) − p(z)| ≤ upper`.
+    pub upper: f64,
+    /// `|ρ_p(ẑ) − p(ẑ)| ≥ lower` at the box centre `ẑ` (0 when the enclosure contains 0).
+    pub lower: f64,
+}
+
+impl RationalMap {
+    /// `p(ẑ)` exactly, then enclosed.
+    fn at_point(&self, z: [f64; 2]) -> [Interval; 2] {
+        let zq = z.map(|x| BigRational::from_float(x).expect("finite"));
+        std::array::from_fn(|c| {
+            let mut acc = BigRational::from_integer(0.into());
+            for (coef, e) in &self.terms[c] {
+                acc += coef
+                    * num_traits::pow(zq[0].clone(), e[0] as usize)
+                    * num_traits::pow(zq[1].clone(), e[1] as usize);
+            }
+            enclose(&acc)
+        })
+    }
+
+    /// `∂p_c/∂z_k` over the box `z` (interval evaluation).
+    fn gradient(&self, z: &[Interval; 2]) -> Result<[[Interval; 2]; 2], IntervalError> {
+        let mut g = [[Interval::ZERO; 2]; 2];
+        for c in 0..2 {
+            for (coef, e) in &self.terms[c] {
+                let ci = enclose(coef);
+                for k in 0..2 {
+                    if e[k] == 0 {
+                        continue;
+                    }
+                    let mut t = ci * Interval::point(e[k] as f64);
+                    for v in 0..2 {
+                        let p = if v == k { e[v] - 1 } else { e[v] };
+                        if p > 0 {
+                            t *= z[v].powi(p as i32)?;
+                        }
+                    }
+                    g[c][k] += t;
+                }
+            }
+        }
+        Ok(g)
+    }
+
+    /// The residual bound over the stride box `b`: with `ρ_p(z) ∈ x̂ + C(z − ẑ) + E` and the
+    /// mean-value form of `p`, `ρ_p(z) − p(z) ∈ (x̂ − p(ẑ)) + (C − Dp(Z))(Z − ẑ) + E`.
+    pub fn residual(&self, b: &StrideBox) -> Result<ResidualBound, IntervalError> {
+        let zc = [b.z[0].mid(), b.z[1].mid()];
+        let pc = self.at_point(zc);
+        let g = self.gradient(&b.z)?;
+        let dz = [
+            b.z[0] - Interval::point(zc[0]),
+            b.z[1] - Interval::point(zc[1]),
+        ];
+        let mut res = [Interval::ZERO; 2];
+        let mut at_c = [Interval::ZERO; 2];
+        for c in 0..2 {
+            at_c[c] = Interval::point(b.center[c]) - pc[c] + b.err[c];
+            res[c] = at_c[c];
+            for k in 0..2 {
+                res[c] += (Interval::point(b.c[c][k]) - g[c][k]) * dz[k];
+            }
+        }
+        let norm = |v: &[Interval; 2], f: fn(Interval) -> f64| {
+            (Interval::point(f(v[0])).sqr() + Interval::point(f(v[1])).sqr()).sqrt()
+        };
+        Ok(ResidualBound {
+            upper: norm(&res, Interval::mag)?.hi(),
+            lower: norm(&at_c, Interval::mig)?.lo(),
+        })
+    }
+
+    /// From a certificate primitive's `map` (JSON: per component, terms `{c: "p/q", e: [i, j]}`).
+    pub fn from_json(map: &serde_json::Value) -> Result<Self, String> {
+        let comp = |c: usize| -> Result<Vec<(BigRational, [u32; 2])>, String> {
+            map.get(c)
+                .and_then(|v| v.as_array())
+                .ok_or("map component missing")?
+                .iter()
+                .map(|t| {
+                    let c: BigRational = t["c"]
+                        .as_str()
+                        .ok_or("coefficient missing")?
+                        .parse()
+                        .map_err(|e| format!("coefficient: {e}"))?;
+                    let e = t["e"].as_array().ok_or("exponents missing")?;
+                    let ex = |i: usize| e.get(i).and_then(|x| x.as_u64()).map(|x| x as u32);
+                    Ok((c, [ex(0).ok_or("exponent")?, ex(1).ok_or("exponent")?]))
+                })
+                .collect()
+        };
+        Ok(RationalMap {
+            terms: [comp(0)?, comp(1)?],
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::biped::dynamics::{Buffers, ConstantForce, Frame, StepContext};
+    use crate::biped::{Biped, GaitFile};
+    use nalgebra::Vector3;
+
+    fn close(i: Interval, x: f64, tol: f64) -> bool {
+        i.inflate(tol * (1.0 + x.abs())).contains(x)
+    }
+
+    /// The interval impact (two verified 15×15 solves, relabelling by interval duals) and the
+    /// interval zero-dynamics field contain the float model's values at the gaits' fixed points
+    /// (up to the float code's own rounding, 1e-9 relative), and are narrow there.
+    #[test]
+    fn impact_and_field_contain_the_float_closed_loop() {
+        let biped = Biped::builtin();
+        let (_, gaits) = GaitFile::builtin().gaits(&biped).unwrap();
+        for g in &gaits {
+            let vg = ValidatedGait::new(&biped, &g.steps).unwrap();
+            let imp = vg.first_impact().unwrap();
+            let z = g.fixed_point;
+            let pre = g.steps.pre_impact(z, 0.0);
+            let fl = biped.impact(&pre.q, &pre.qd).unwrap();
+            // configuration (q1 is the yaw, left out), velocities K z, impulse, lift-off
+            for i in 1..9 {
+                assert!(
+                    close(imp.q[i], fl.q[i], 1e-12),
+                    "{} q{}: {:?} vs {}",
+                    g.name,
+                    i + 1,
+                    imp.q[i],
+                    fl.q[i]
+                );
+                assert!(imp.q[i].width() < 1e-10, "{} q{} too wide", g.name, i + 1);
+            }
+            for i in 0..9 {
+                let kz = imp.k[i][0] * Interval::point(z[0]) + imp.k[i][1] * Interval::point(z[1]);
+                assert!(
+                    close(kz, fl.qd[i], 1e-9),
+                    "{} q̇{}: {kz:?} vs {}",
+                    g.name,
+                    i + 1,
+                    fl.qd[i]
+                );
+                assert!(kz.width() < 1e-8, "{} q̇{} too wide: {kz:?}", g.name, i + 1);
+            }
+            for i in 0..3 {
+                let f = imp.impulse[i][0] * Interval::point(z[0])
+                    + imp.impulse[i][1] * Interval::point(z[1]);
+                let v = imp.liftoff[i][0] * Interval::point(z[0])
+                    + imp.liftoff[i][1] * Interval::point(z[1]);
+                assert!(
+                    close(f, fl.impulse[i], 1e-9),
+                    "{} impulse {i}: {f:?} vs {}",
+                    g.name,
+                    fl.impulse[i]
+                );
+                assert!(
+                    close(v, fl.liftoff[i], 1e-9),
+                    "{} lift-off {i}: {v:?} vs {}",
+                    g.name,
+                    fl.liftoff[i]
+                );
+            }
+            // the corrected field right after impact and the nominal one later in the step
+            let steps = g.steps.constraints_at(z);
+            let corr = steps[0].correction_for(&fl.q, &fl.qd).unwrap();
+            let ctx = StepContext {
+                biped: &biped,
+                constraints: &steps[0],
+                correction: corr,
+                force: &ConstantForce::default(),
+                frame: Frame {
+                    mirrored: true,
+                    foot: Vector3::zeros(),
+                    t0: 0.0,
+                },
+            };
+            let mut buf = Buffers::new(&biped);
+            for (phase, dtheta) in [
+                (Phase::Corrected, 0.0),
+                (Phase::Corrected, 0.05),
+                (Phase::Nominal, 0.3),
+            ] {
+                let x4 = [fl.q[0], fl.q[1] + dtheta, fl.qd[0], fl.qd[1]];
+                let p = ctx.zd_accel(&mut buf, 0.0, &x4, false).unwrap();
+                let step = vg.step(0, &imp, phase);
+                let zi = z.map(Interval::point);
+                let x = [
+                    Interval::point(x4[1]),
+                    Interval::point(x4[2]),
+                    Interval::point(x4[3]),
+                    zi[0],
+                    zi[1],
+                    zi[0],
+                    zi[1],
+                ];
+                let f = step.field(&x).unwrap();
+                for (k, i) in [(1, 0), (2, 1)] {
+                    assert!(
+                        close(f[k], p.qdd[i], 1e-9),
+                        "{} {phase:?} Δθ {dtheta}: q̈{} {:?} vs {}",
+                        g.name,
+                        i + 1,
+                        f[k],
+                        p.qdd[i]
+                    );
+                    assert!(
+                        f[k].width() < 1e-6 * (1.0 + p.qdd[i].abs()),
+                        "{} q̈ too wide: {:?}",
+                        g.name,
+                        f[k]
+                    );
+                }
+                // the Taylor tape's first coefficient is the field itself
+                let c = step.tape().unwrap().solution_coefficients(&x, 1).unwrap();
+                for k in 0..DIM {
+                    assert!(c[1][k].intersect(f[k]).is_some(), "tape coefficient {k}");
+                }
+            }
+        }
+    }
+
+    /// The touchdown contraction keeps the float touchdown angle and narrows a wide box.
+    #[test]
+    fn touchdown_newton_keeps_the_root() {
+        let biped = Biped::builtin();
+        let (_, gaits) = GaitFile::builtin().gaits(&biped).unwrap();
+        let g = &gaits[0];
+        let vg = ValidatedGait::new(&biped, &g.steps).unwrap();
+        let imp = vg.first_impact().unwrap();
+        let step = vg.step(0, &imp, Phase::Nominal);
+        let td = Touchdown {
+            ended: &step,
+            out: std::cell::RefCell::new(None),
+        };
+        let c = &g.steps.steps[0];
+        let z = g.fixed_point.map(Interval::point);
+        let hull = vec![
+            Interval::centered(c.theta_minus, 1e-4),
+            Interval::point(-0.3),
+            Interval::point(1.4),
+            z[0],
+            z[1],
+            z[0],
+            z[1],
+        ];
+        let x = td.contract(&hull).unwrap();
+        assert!(x[0].width() < 1e-12, "{:?}", x[0]);
+        // the float foot height is ~0 at θ⁻ (the designed touchdown) within the enclosure
+        assert!(
+            close(x[0], c.theta_minus, 1e-9),
+            "{:?} vs θ⁻ = {}",
+            x[0],
+            c.theta_minus
+        );
+        // a box without a root is refused, not narrowed to a wrong angle
+        let mut off = hull.clone();
+        off[0] = Interval::centered(c.theta_minus - 0.05, 1e-4);
+        assert!(td.contract(&off).is_err());
+    }
+}

@@ -1,0 +1,111 @@
+//! Issue 15 on the biped itself: a validated enclosure of the restricted Poincaré map ρ_p
+//! (impact, relabelling, event controller, correction, zero dynamics to the touchdown, twice;
+//! `src/interval/biped.rs`) over a small box of z at a gait's fixed point.
+//!
+//! * The enclosure contains the float model's strides from 100 points of the box (a 10 × 10
+//!   grid, corners included), and it is narrow (a stated bound on its width).
+//! * Negative control: the reference certificate's map for the gait has a proven residual
+//!   below the empirical e_p; the same map with one coefficient changed by 1e-4/|z*₀| (so that
+//!   its value at z* moves by 1e-4) gets a proven residual *lower* bound above the correct
+//!   map's upper bound: the enclosure flags it.
+//!
+//! One validated stride takes ~1.5 min (release, one core); both checks share it.
+
+#[allow(dead_code)]
+mod common;
+
+use num_rational::BigRational;
+use safeswitch::biped::{Biped, ConstantForce, GaitFile, StepOptions, stride};
+use safeswitch::interval::biped::{RationalMap, ValidatedGait};
+use safeswitch::interval::{FlowOptions, Interval};
+use std::path::Path;
+
+#[test]
+fn a_validated_stride_contains_the_float_strides_and_flags_a_wrong_fit() {
+    let biped = Biped::builtin();
+    let (_, gaits) = GaitFile::builtin().gaits(&biped).unwrap();
+    let g = &gaits[0];
+    let vg = ValidatedGait::new(&biped, &g.steps).unwrap();
+    let r = 1e-8;
+    let zs = g.fixed_point;
+    let z = [Interval::centered(zs[0], r), Interval::centered(zs[1], r)];
+    let opts = FlowOptions {
+        h_init: 1.0 / 256.0,
+        h_max: 1.0 / 256.0,
+        centre_tol: 1e-10,
+        ..FlowOptions::default()
+    };
+    let b = vg.stride(z, &opts).expect("a validated stride of G0");
+    // narrow: measured 2.0e-5 × 5.5e-6 (README); the float stride's own error is ~1e-10
+    assert!(
+        b.hull[0].width() < 1e-4 && b.hull[1].width() < 1e-4,
+        "hull {:?}",
+        b.hull
+    );
+    assert!(b.durations.iter().all(|d| d.lo() > 0.2 && d.hi() < 1.0));
+    let affine = |c: usize, zz: [f64; 2]| {
+        Interval::point(b.center[c])
+            + Interval::point(b.c[c][0]) * (Interval::point(zz[0]) - Interval::point(z[0].mid()))
+            + Interval::point(b.c[c][1]) * (Interval::point(zz[1]) - Interval::point(z[1].mid()))
+            + b.err[c]
+    };
+    let mut worst = 0.0f64;
+    for k in 0..100 {
+        let u = [(k % 10) as f64 / 9.0, (k / 10) as f64 / 9.0];
+        let zz = [
+            z[0].lo() + u[0] * z[0].width(),
+            z[1].lo() + u[1] * z[1].width(),
+        ];
+        let f = stride(
+            &biped,
+            &g.steps,
+            zz,
+            &ConstantForce::default(),
+            &StepOptions::default(),
+        )
+        .unwrap();
+        for c in 0..2 {
+            let e = affine(c, zz);
+            assert!(
+                e.contains(f.z[c]),
+                "float stride from {zz:?}: component {c} = {} outside {e:?}",
+                f.z[c]
+            );
+            assert!(b.hull[c].contains(f.z[c]));
+            worst = worst.max((f.z[c] - e.mid()).abs() / e.rad());
+        }
+    }
+    // the float strides are well inside, not at the edge by luck
+    assert!(worst < 0.5, "worst |float − centre| / radius = {worst}");
+
+    // the reference certificate's map for G0
+    let payload = common::payload(Path::new("certificates/biped3d.json"));
+    let map = RationalMap::from_json(&payload["primitives"][0]["map"]).unwrap();
+    let ep: f64 = payload["evidence"]["gaits"][0]["fit"]["residual_bound"]
+        .as_str()
+        .unwrap()
+        .parse()
+        .unwrap();
+    let right = map.residual(&b).unwrap();
+    assert!(
+        right.upper < ep,
+        "validated {} vs empirical {ep}",
+        right.upper
+    );
+    assert!(right.upper < 1e-4, "{right:?}");
+    // one coefficient wrong: the linear z0 term of the first component
+    let mut wrong = map.clone();
+    let delta = BigRational::from_float(1e-4 / zs[0].abs()).unwrap();
+    let term = wrong.terms[0]
+        .iter_mut()
+        .find(|(_, e)| *e == [1, 0])
+        .expect("a linear term");
+    term.0 += delta;
+    let bad = wrong.residual(&b).unwrap();
+    assert!(
+        bad.lower > right.upper && bad.lower > 5e-5,
+        "wrong coefficient: proven residual ≥ {} vs correct ≤ {}",
+        bad.lower,
+        right.upper
+    );
+}
