@@ -65,15 +65,8 @@ fn main() {
             &StepOptions::default(),
         )
         .expect("float stride");
-        let lin = |c: usize| {
-            Interval::point(b.center[c])
-                + Interval::point(b.c[c][0])
-                    * (Interval::point(zz[0]) - Interval::point(z[0].mid()))
-                + Interval::point(b.c[c][1])
-                    * (Interval::point(zz[1]) - Interval::point(z[1].mid()))
-                + b.err[c]
-        };
-        if lin(0).contains(f.z[0]) && lin(1).contains(f.z[1]) {
+        let e = b.at(zz);
+        if e[0].contains(f.z[0]) && e[1].contains(f.z[1]) {
             inside += 1;
         }
     }

@@ -43,12 +43,6 @@ fn a_validated_stride_contains_the_float_strides_and_flags_a_wrong_fit() {
         b.hull
     );
     assert!(b.durations.iter().all(|d| d.lo() > 0.2 && d.hi() < 1.0));
-    let affine = |c: usize, zz: [f64; 2]| {
-        Interval::point(b.center[c])
-            + Interval::point(b.c[c][0]) * (Interval::point(zz[0]) - Interval::point(z[0].mid()))
-            + Interval::point(b.c[c][1]) * (Interval::point(zz[1]) - Interval::point(z[1].mid()))
-            + b.err[c]
-    };
     let mut worst = 0.0f64;
     for k in 0..100 {
         let u = [(k % 10) as f64 / 9.0, (k / 10) as f64 / 9.0];
@@ -65,7 +59,7 @@ fn a_validated_stride_contains_the_float_strides_and_flags_a_wrong_fit() {
         )
         .unwrap();
         for c in 0..2 {
-            let e = affine(c, zz);
+            let e = b.at(zz)[c];
             assert!(
                 e.contains(f.z[c]),
                 "float stride from {zz:?}: component {c} = {} outside {e:?}",

@@ -529,13 +529,7 @@ impl Touchdown<'_> {
         let amp = s.bump_amplitudes([hull[5], hull[6]])?;
         let cv = s.constraints(hull[0], [hull[3], hull[4]], &amp)?;
         let q = Step::config(hull[0], &cv);
-        let mut b = [[Interval::ZERO; 2]; 9];
-        b[0][0] = Interval::ONE;
-        b[1][1] = Interval::ONE;
-        for a in 0..NA {
-            b[2 + a][1] = cv.dh[a];
-        }
-        impact_map(s.biped, &q, &b)
+        impact_map(s.biped, &q, &surface_velocity_basis(&cv))
     }
 }
 
@@ -618,6 +612,17 @@ impl IntervalMap for Touchdown<'_> {
     }
 }
 
+/// `B` with `q̇ = B (q̇1, q̇2)` on the constraint surface: `b₁ = e₁`, `b₂ = e₂ + Σ_a h'_a e_a`.
+fn surface_velocity_basis(cv: &Cv<Interval>) -> [[Interval; 2]; 9] {
+    let mut b = [[Interval::ZERO; 2]; 9];
+    b[0][0] = Interval::ONE;
+    b[1][1] = Interval::ONE;
+    for a in 0..NA {
+        b[2 + a][1] = cv.dh[a];
+    }
+    b
+}
+
 /// The impact's own fall conditions over the velocity box `z`: a positive vertical impulse
 /// and a lift-off velocity `≥ 0` (`src/biped/stride.rs::step`).
 fn check_impact(imp: &ImpactMap, z: &[Interval; 2]) -> R<()> {
@@ -674,6 +679,17 @@ impl StrideBox {
     /// Whether the float `p` is inside the hull.
     pub fn contains(&self, p: [f64; 2]) -> bool {
         self.hull[0].contains(p[0]) && self.hull[1].contains(p[1])
+    }
+
+    /// The enclosure of `ρ_p(z)` for one `z ∈ Z`: `x̂ + C(z − ẑ) + E` (tighter than the hull).
+    pub fn at(&self, z: [f64; 2]) -> [Interval; 2] {
+        let dz = [0, 1].map(|k| Interval::point(z[k]) - Interval::point(self.z[k].mid()));
+        std::array::from_fn(|c| {
+            Interval::point(self.center[c])
+                + Interval::point(self.c[c][0]) * dz[0]
+                + Interval::point(self.c[c][1]) * dz[1]
+                + self.err[c]
+        })
     }
 }
 
@@ -736,13 +752,7 @@ impl<'a> ValidatedGait<'a> {
         let zero = [Interval::ZERO; NA];
         let cv = last.nominal(th, &zero)?;
         let q = Step::config(th, &cv);
-        let mut b = [[Interval::ZERO; 2]; 9];
-        b[0][0] = Interval::ONE;
-        b[1][1] = Interval::ONE;
-        for a in 0..NA {
-            b[2 + a][1] = cv.dh[a];
-        }
-        impact_map(self.biped, &q, &b)
+        impact_map(self.biped, &q, &surface_velocity_basis(&cv))
     }
 
     /// Enclose `ρ_p` over the box `z`.
