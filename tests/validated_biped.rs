@@ -9,7 +9,7 @@
 //!   its value at z* moves by 1e-4) gets a proven residual *lower* bound above the correct
 //!   map's upper bound: the enclosure flags it.
 //!
-//! One validated stride takes ~1.5 min (release, one core); both checks share it.
+//! One validated stride takes ~50 s (release, two cores); both checks share it.
 
 #[allow(dead_code)]
 mod common;
@@ -36,7 +36,7 @@ fn a_validated_stride_contains_the_float_strides_and_flags_a_wrong_fit() {
         ..FlowOptions::default()
     };
     let b = vg.stride(z, &opts).expect("a validated stride of G0");
-    // narrow: measured 2.0e-5 × 5.5e-6 (README); the float stride's own error is ~1e-10
+    // narrow: measured 1.0e-5 × 2.6e-6 (README); the float stride's own error is ~1e-10
     assert!(
         b.hull[0].width() < 1e-4 && b.hull[1].width() < 1e-4,
         "hull {:?}",

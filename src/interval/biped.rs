@@ -47,14 +47,16 @@ use num_rational::BigRational;
 
 /// Dimension of the validated state `(θ, q̇1, q̇2, w1, w2, u1, u2)`.
 pub const DIM: usize = 7;
-/// Order of the Taylor method (series length `TAYLOR_LEN`).
-pub const TAYLOR_ORDER: usize = 12;
+/// Order `K` of the Taylor method of the centre (`proofs/validated-numerics.md` §4a).
+pub const TAYLOR_ORDER: usize = 10;
 type R<T> = Result<T, IntervalError>;
 
 /// A gait prepared for validated strides.
 pub struct ValidatedGait<'a> {
     pub biped: &'a Biped,
     pub gait: &'a GaitSteps,
+    /// Order of the Taylor centre (default [`TAYLOR_ORDER`]; ≥ 2).
+    pub taylor_order: usize,
 }
 
 /// Which part of a step.
@@ -83,7 +85,7 @@ struct Step<'a> {
     /// Order `K` of the Taylor method for the centre (0: off).
     taylor: usize,
     /// The field recorded for the Taylor method (on first use).
-    tape: std::cell::OnceCell<Tape>,
+    tape: std::sync::OnceLock<Tape>,
 }
 
 fn lift<T: IReal>(x: Interval) -> T {
@@ -277,6 +279,15 @@ impl Step<'_> {
     }
 }
 
+/// `v` as a dual with seed `∂/∂x_j = 1` when `j < N` (no seed otherwise).
+fn seed<const N: usize>(v: Interval, j: usize) -> IDual<N> {
+    let mut d = [Interval::ZERO; N];
+    if j < N {
+        d[j] = Interval::ONE;
+    }
+    IDual { v, d }
+}
+
 fn duals(x: &[Interval]) -> [IDual<DIM>; DIM] {
     std::array::from_fn(|j| IDual::var(x[j], j))
 }
@@ -337,13 +348,32 @@ impl Step<'_> {
         }
         let c = vpoint(&vmid(x));
         let fc = self.field(&c)?;
-        let fd = self.field(&duals(x))?;
+        let fd = self.field_duals(x)?;
         Ok(centred(&fc, &fd, x))
     }
     fn jacobian_inner(&self, x: &[Interval]) -> R<IMatrix> {
         Self::check_stall(x)?;
-        let fd = self.field(&duals(x))?;
+        let fd = self.field_duals(x)?;
         Ok(IMatrix::from_fn(DIM, DIM, |i, j| fd[i].d[j]))
+    }
+
+    /// The field on `IDual<7>` over the box `x`, as two parallel evaluations on the partials
+    /// with respect to `(θ, q̇1, q̇2, w1)` and `(w2, u1, u2)` (the same chain rule, split by
+    /// columns; the value enclosures are intersected).
+    fn field_duals(&self, x: &[Interval]) -> R<[IDual<DIM>; DIM]> {
+        let (a, b) = rayon::join(
+            || self.field(&std::array::from_fn::<_, DIM, _>(|j| seed::<4>(x[j], j))),
+            || {
+                self.field(&std::array::from_fn::<_, DIM, _>(|j| {
+                    seed::<3>(x[j], j.wrapping_sub(4))
+                }))
+            },
+        );
+        let (a, b) = (a?, b?);
+        Ok(std::array::from_fn(|i| IDual {
+            v: a[i].v.intersect(b[i].v).unwrap_or(a[i].v),
+            d: std::array::from_fn(|j| if j < 4 { a[i].d[j] } else { b[i].d[j - 4] }),
+        }))
     }
     fn taylor_inner(&self, x: &[Interval], order: usize) -> Option<R<Vec<IVec>>> {
         if self.taylor == 0 {
@@ -714,7 +744,11 @@ impl<'a> ValidatedGait<'a> {
                     .into(),
             );
         }
-        Ok(ValidatedGait { biped, gait })
+        Ok(ValidatedGait {
+            biped,
+            gait,
+            taylor_order: TAYLOR_ORDER,
+        })
     }
 
     fn step(&self, index: usize, imp: &ImpactMap, phase: Phase) -> Step<'a> {
@@ -727,8 +761,8 @@ impl<'a> ValidatedGait<'a> {
             k: imp.k,
             phase,
             order2: true,
-            taylor: TAYLOR_ORDER,
-            tape: std::cell::OnceCell::new(),
+            taylor: self.taylor_order,
+            tape: std::sync::OnceLock::new(),
         }
     }
 
@@ -746,7 +780,7 @@ impl<'a> ValidatedGait<'a> {
             phase: Phase::Nominal,
             order2: true,
             taylor: TAYLOR_ORDER,
-            tape: std::cell::OnceCell::new(),
+            tape: std::sync::OnceLock::new(),
         };
         let th = Interval::point(c.theta_minus);
         let zero = [Interval::ZERO; NA];

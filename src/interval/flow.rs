@@ -33,8 +33,8 @@ use super::linalg::{
 use super::{Interval, IntervalError};
 use nalgebra::DMatrix;
 
-/// A vector field evaluated on boxes.
-pub trait IntervalField {
+/// A vector field evaluated on boxes (`Sync`: a step evaluates its parts in parallel).
+pub trait IntervalField: Sync {
     /// The state dimension.
     fn dim(&self) -> usize;
     /// An interval vector containing `f(y)` for every `y ∈ x`.
@@ -102,7 +102,7 @@ pub struct Closures<F, J> {
     pub df: J,
 }
 
-impl<F: Fn(&[Interval]) -> R<IVec>, J: Fn(&[Interval]) -> R<IMatrix>> IntervalField
+impl<F: Fn(&[Interval]) -> R<IVec> + Sync, J: Fn(&[Interval]) -> R<IMatrix> + Sync> IntervalField
     for Closures<F, J>
 {
     fn dim(&self) -> usize {
@@ -138,9 +138,9 @@ pub struct ClosuresD2<F, J, H> {
 
 impl<F, J, H> IntervalField for ClosuresD2<F, J, H>
 where
-    F: Fn(&[Interval]) -> R<IVec>,
-    J: Fn(&[Interval]) -> R<IMatrix>,
-    H: Fn(&[Interval], &[Interval], &[Interval]) -> R<IVec>,
+    F: Fn(&[Interval]) -> R<IVec> + Sync,
+    J: Fn(&[Interval]) -> R<IMatrix> + Sync,
+    H: Fn(&[Interval], &[Interval], &[Interval]) -> R<IVec> + Sync,
 {
     fn dim(&self) -> usize {
         self.dim
@@ -435,7 +435,8 @@ fn taylor_point_rem<F: IntervalField>(
 ) -> R<(IVec, f64)> {
     let order = field.taylor_order();
     if order >= 2
-        && let (Some(cx), Some(ce)) = (field.taylor(x, order - 1), field.taylor(e, order))
+        && let (Some(cx), Some(ce)) =
+            rayon::join(|| field.taylor(x, order - 1), || field.taylor(e, order))
     {
         // Σ_{k<K} x_k(x) τ^k + x_K(e) τ^K, by Horner
         let (cx, ce) = (cx?, ce?);
@@ -530,15 +531,25 @@ fn lohner_step<F: IntervalField>(
         }
     };
     let hi = Interval::point(h);
-    let (y, rem) = taylor_point_rem(field, &xc, hi, &ec)?;
+    // the centre's image and the Jacobian enclosure are independent: evaluate them in parallel
+    // (pure functions, so the result does not depend on the schedule)
+    let (centre, jac) = rayon::join(
+        || taylor_point_rem(field, &xc, hi, &ec),
+        || -> R<Option<IMatrix>> {
+            let m = field.jacobian(&e)?;
+            let Some(w) = apriori_variational(&m, h) else {
+                return Ok(None);
+            };
+            flow_jacobian(field, &set.hull(), &e, &m, &w, hi).map(Some)
+        },
+    );
+    let (y, rem) = centre?;
     if rem > tol {
         return Ok(None);
     }
-    let m = field.jacobian(&e)?;
-    let Some(w) = apriori_variational(&m, h) else {
+    let Some(j) = jac? else {
         return Ok(None);
     };
-    let j = flow_jacobian(field, &set.hull(), &e, &m, &w, hi)?;
     Ok(Some((set.push(&y, &j)?, j)))
 }
 
