@@ -1,7 +1,8 @@
 //! A validated stride of a built-in gait over a box, checked against float strides and the
 //! reference certificate's fitted map:
-//! `cargo run --release --example validated_stride -- <gait 0|1|2> <radius> [h_max] [tol] [dz0 dz1] [order]`
-//! (a box of that radius about z*p + dz; Taylor order 10 by default).
+//! `cargo run --release --example validated_stride -- <gait 0|1|2> <radius> [h_max] [tol] [dz0 dz1] [order] [taylor_jacobian 0|1]`
+//! (a box of that radius about z*p + dz; Taylor order 10 by default; 1: the high-order Taylor
+//! Jacobian, needed for boxes wider than 1e-7).
 use safeswitch::biped::{Biped, ConstantForce, GaitFile, StepOptions, stride};
 use safeswitch::interval::biped::{RationalMap, ValidatedGait};
 use safeswitch::interval::{FlowOptions, Interval};
@@ -22,6 +23,7 @@ fn main() {
     let g = &gaits[gi];
     let mut vg = ValidatedGait::new(&biped, &g.steps).expect("yaw-invariant model");
     vg.taylor_order = arg(7, 10.0) as usize;
+    vg.taylor_jacobian = arg(8, 0.0) != 0.0;
     let zs = [
         g.fixed_point[0] + arg(5, 0.0),
         g.fixed_point[1] + arg(6, 0.0),

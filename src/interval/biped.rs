@@ -57,6 +57,11 @@ pub struct ValidatedGait<'a> {
     pub gait: &'a GaitSteps,
     /// Order of the Taylor centre (default [`TAYLOR_ORDER`]; ≥ 2).
     pub taylor_order: usize,
+    /// Enclose each step's flow Jacobian by the high-order Taylor form over the set's hull
+    /// (`proofs/validated-numerics.md` §4b) instead of the order-2 form over the a-priori box:
+    /// ~4.7× the cost per step, but boxes up to 1e-6 (and wider, see the README) close. Off by
+    /// default.
+    pub taylor_jacobian: bool,
 }
 
 /// Which part of a step.
@@ -84,6 +89,8 @@ struct Step<'a> {
     order2: bool,
     /// Order `K` of the Taylor method for the centre (0: off).
     taylor: usize,
+    /// Use the high-order Taylor Jacobian (`IntervalField::taylor_jacobian`).
+    taylor_jacobian: bool,
     /// The field recorded for the Taylor method (on first use).
     tape: std::sync::OnceLock<Tape>,
 }
@@ -337,6 +344,38 @@ impl IntervalField for Step<'_> {
     }
     fn second_derivative(&self, x: &[Interval], u: &[Interval], v: &[Interval]) -> Option<R<IVec>> {
         timed(2, || self.second_inner(x, u, v))
+    }
+    fn taylor_jacobian(
+        &self,
+        hull: &[Interval],
+        e: &[Interval],
+        w: &IMatrix,
+        h: f64,
+    ) -> Option<R<IMatrix>> {
+        if self.taylor == 0 || !self.taylor_jacobian {
+            return None;
+        }
+        Some((|| {
+            Self::check_stall(hull)?;
+            Self::check_stall(e)?;
+            let tape = self.tape()?;
+            let k = self.taylor;
+            let (ch, ce) = rayon::join(
+                || tape.solution_coefficients_of(&duals(hull), k - 1),
+                || tape.solution_coefficients_of(&duals(e), k),
+            );
+            let (ch, ce) = (ch?, ce?);
+            let hi = Interval::point(h);
+            let at = |c: &Vec<Vec<IDual<DIM>>>, m: usize| {
+                IMatrix::from_fn(DIM, DIM, |i, j| c[m][i].d[j])
+            };
+            let rem = at(&ce, k).mul(w).scale(hi.powi(k as i32)?);
+            let mut poly = at(&ch, k - 1);
+            for m in (0..k - 1).rev() {
+                poly = poly.scale(hi).add(&at(&ch, m));
+            }
+            Ok(poly.add(&rem))
+        })())
     }
 }
 
@@ -748,6 +787,7 @@ impl<'a> ValidatedGait<'a> {
             biped,
             gait,
             taylor_order: TAYLOR_ORDER,
+            taylor_jacobian: false,
         })
     }
 
@@ -762,6 +802,7 @@ impl<'a> ValidatedGait<'a> {
             phase,
             order2: true,
             taylor: self.taylor_order,
+            taylor_jacobian: self.taylor_jacobian,
             tape: std::sync::OnceLock::new(),
         }
     }
@@ -780,6 +821,7 @@ impl<'a> ValidatedGait<'a> {
             phase: Phase::Nominal,
             order2: true,
             taylor: TAYLOR_ORDER,
+            taylor_jacobian: false,
             tape: std::sync::OnceLock::new(),
         };
         let th = Interval::point(c.theta_minus);
@@ -1166,5 +1208,55 @@ mod tests {
         let mut off = hull.clone();
         off[0] = Interval::centered(c.theta_minus - 0.05, 1e-4);
         assert!(td.contract(&off).is_err());
+    }
+
+    /// The high-order Taylor Jacobian and the order-2 form both enclose `Dφ(h, y)` over the
+    /// hull of a small box after the impact (so they intersect entry by entry), and the Taylor
+    /// form is the narrower one (its width follows the hull, not the a-priori box).
+    #[test]
+    fn taylor_jacobian_encloses_and_is_narrower() {
+        let biped = Biped::builtin();
+        let (_, gaits) = GaitFile::builtin().gaits(&biped).unwrap();
+        let g = &gaits[0];
+        let vg = ValidatedGait::new(&biped, &g.steps).unwrap();
+        let imp = vg.first_impact().unwrap();
+        let mut step = vg.step(0, &imp, Phase::Corrected);
+        let z = g.fixed_point;
+        let r = 1e-6;
+        let zi = z.map(|v| Interval::centered(v, r));
+        let kz = |i: usize| imp.k[i][0] * zi[0] + imp.k[i][1] * zi[1];
+        let hull = vec![imp.q[1], kz(0), kz(1), zi[0], zi[1], zi[0], zi[1]];
+        // the step the integrator would take: the largest 2^-k with an a-priori box
+        let (h, e) = (10..20)
+            .find_map(|k| {
+                let h = 0.5f64.powi(k);
+                flow::apriori(&step, &hull, h).unwrap().map(|e| (h, e))
+            })
+            .expect("an a-priori box");
+        let m = IntervalField::jacobian(&step, &e).unwrap();
+        let w = flow::apriori_variational(&m, h).expect("a variational box");
+        let order2 = flow::flow_jacobian(&step, &hull, &e, &m, &w, Interval::point(h)).unwrap();
+        assert!(
+            IntervalField::taylor_jacobian(&step, &hull, &e, &w, h).is_none(),
+            "off by default"
+        );
+        step.taylor_jacobian = true;
+        let taylor = IntervalField::taylor_jacobian(&step, &hull, &e, &w, h)
+            .unwrap()
+            .unwrap();
+        let (mut wt, mut w2) = (0.0f64, 0.0f64);
+        for i in 0..DIM {
+            for j in 0..DIM {
+                assert!(
+                    taylor[(i, j)].intersect(order2[(i, j)]).is_some(),
+                    "J[{i}][{j}]: {:?} vs {:?}",
+                    taylor[(i, j)],
+                    order2[(i, j)]
+                );
+                wt = wt.max(taylor[(i, j)].width());
+                w2 = w2.max(order2[(i, j)].width());
+            }
+        }
+        assert!(wt < 0.1 * w2, "Taylor width {wt:e} vs order-2 width {w2:e}");
     }
 }

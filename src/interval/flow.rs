@@ -67,6 +67,18 @@ pub trait IntervalField: Sync {
     fn taylor(&self, _x: &[Interval], _order: usize) -> Option<Result<Vec<IVec>, IntervalError>> {
         None
     }
+    /// Optionally, `J ∋ Dφ(h, y)` for every `y ∈ hull` by the high-order Taylor form
+    /// `Σ_{k<K} V_k(hull) h^k + DX_K(E) W h^K` (`V_k = ∂x_k/∂x₀`, `E ⊇ φ([0,h], hull)`,
+    /// `W ⊇ Dφ([0,h], hull)`).
+    fn taylor_jacobian(
+        &self,
+        _hull: &[Interval],
+        _e: &[Interval],
+        _w: &IMatrix,
+        _h: f64,
+    ) -> Option<Result<IMatrix, IntervalError>> {
+        None
+    }
 }
 
 /// A scalar event function `g` (the event is `g = 0` reached from `g < 0`).
@@ -388,7 +400,7 @@ pub fn apriori<F: IntervalField>(field: &F, x0: &[Interval], h: f64) -> R<Option
 }
 
 /// `W ⊇ {V(s) : s ∈ [0, h]}` for every solution of `V' = M(s) V`, `V(0) = I`, `M(s) ∈ m`.
-fn apriori_variational(m: &IMatrix, h: f64) -> Option<IMatrix> {
+pub(crate) fn apriori_variational(m: &IMatrix, h: f64) -> Option<IMatrix> {
     let n = m.rows();
     let tt = Interval::new(0.0, h);
     let id = IMatrix::identity(n);
@@ -475,7 +487,7 @@ fn taylor_point_rem<F: IntervalField>(
 /// `e ⊇ φ([0, h], hull)` and `w ⊇ Dφ([0, h], hull)`. With `D²f` available (order 2):
 /// `I + τ Df(hull) + τ²/2 · (D²f(e)[f(e), W] + Df(e) Df(e) W)` (`V'' = D²f[f, V] + Df Df V`),
 /// else `I + τ · Df(e) W` (`V' = Df V`).
-fn flow_jacobian<F: IntervalField>(
+pub(crate) fn flow_jacobian<F: IntervalField>(
     field: &F,
     hull: &[Interval],
     e: &[Interval],
@@ -540,6 +552,9 @@ fn lohner_step<F: IntervalField>(
             let Some(w) = apriori_variational(&m, h) else {
                 return Ok(None);
             };
+            if let Some(j) = field.taylor_jacobian(&set.hull(), &e, &w, h) {
+                return j.map(Some);
+            }
             flow_jacobian(field, &set.hull(), &e, &m, &w, hi).map(Some)
         },
     );

@@ -168,22 +168,35 @@ impl Tape {
         x0: &[Interval],
         order: usize,
     ) -> Result<Vec<Vec<Interval>>, IntervalError> {
+        self.solution_coefficients_of(x0, order)
+    }
+
+    /// [`Tape::solution_coefficients`] over any [`IReal`] coefficient type (e.g. `IDual`:
+    /// the derivatives of the coefficients with respect to the initial state).
+    pub fn solution_coefficients_of<C: IReal>(
+        &self,
+        x0: &[C],
+        order: usize,
+    ) -> Result<Vec<Vec<C>>, IntervalError> {
+        let zero = C::cst(0.0);
+        let num = |j: usize| C::cst(j as f64);
+        let kinv = |k: usize| C::from_interval(k_inv(k));
         if x0.len() != self.dim {
             return Err(IntervalError::Dimension("tape input".into()));
         }
         let l = order + 1;
         let n = self.nodes.len();
         // coefficient k of node i at c[i * l + k]; aux for tanh (p = 1 − t²)
-        let mut c = vec![Interval::ZERO; n * l];
-        let mut aux: Vec<Interval> = Vec::new();
+        let mut c = vec![zero; n * l];
+        let mut aux: Vec<C> = Vec::new();
         let mut aux_of = vec![usize::MAX; n];
         for (i, (op, _)) in self.nodes.iter().enumerate() {
             if matches!(op, Op::Tanh(_)) {
                 aux_of[i] = aux.len();
-                aux.extend(std::iter::repeat_n(Interval::ZERO, l));
+                aux.extend(std::iter::repeat_n(zero, l));
             }
         }
-        let mut xs: Vec<Vec<Interval>> = x0.iter().map(|&v| vec![v]).collect();
+        let mut xs: Vec<Vec<C>> = x0.iter().map(|&v| vec![v]).collect();
         for k in 0..l {
             for i in 0..n {
                 let (op, constant) = self.nodes[i];
@@ -197,10 +210,10 @@ impl Tape {
                         if k < xs[j].len() {
                             xs[j][k]
                         } else {
-                            Interval::ZERO
+                            zero
                         }
                     }
-                    Op::Const(x) => x,
+                    Op::Const(x) => C::from_interval(x),
                     Op::Add(a, b) => at(a, k) + at(b, k),
                     Op::Sub(a, b) => at(a, k) - at(b, k),
                     Op::Mul(a, b) => {
@@ -209,9 +222,9 @@ impl Tape {
                         } else if cj(b) {
                             at(a, k) * at(b, 0)
                         } else {
-                            let mut acc = Interval::ZERO;
+                            let mut acc = zero;
                             for j in 0..=k {
-                                acc += at(a, j) * at(b, k - j);
+                                acc = acc + at(a, j) * at(b, k - j);
                             }
                             acc
                         }
@@ -220,59 +233,57 @@ impl Tape {
                         let mut acc = at(a, k);
                         if !cj(b) {
                             for j in 1..=k {
-                                acc -= at(b, j) * c[i * l + k - j];
+                                acc = acc - at(b, j) * c[i * l + k - j];
                             }
                         }
-                        acc.checked_div(at(b, 0))?
+                        acc.div(at(b, 0))?
                     }
                     Op::Sin(a) => {
                         if k == 0 {
-                            at(a, 0).sin()
+                            IScalar::sin(at(a, 0))
                         } else {
                             // s_k = (1/k) Σ j a_j c_{k−j}, c = node i + 1
-                            let mut acc = Interval::ZERO;
+                            let mut acc = zero;
                             for j in 1..=k {
-                                acc +=
-                                    Interval::point(j as f64) * at(a, j) * c[(i + 1) * l + k - j];
+                                acc = acc + num(j) * at(a, j) * c[(i + 1) * l + k - j];
                             }
-                            acc * k_inv(k)
+                            acc * kinv(k)
                         }
                     }
                     Op::Cos(a) => {
                         if k == 0 {
-                            at(a, 0).cos()
+                            IScalar::cos(at(a, 0))
                         } else {
-                            let mut acc = Interval::ZERO;
+                            let mut acc = zero;
                             for j in 1..=k {
-                                acc +=
-                                    Interval::point(j as f64) * at(a, j) * c[(i - 1) * l + k - j];
+                                acc = acc + num(j) * at(a, j) * c[(i - 1) * l + k - j];
                             }
-                            -(acc * k_inv(k))
+                            zero - acc * kinv(k)
                         }
                     }
                     Op::Tanh(a) => {
                         let p = aux_of[i];
                         let t = if k == 0 {
-                            at(a, 0).tanh()
+                            IReal::tanh(at(a, 0))
                         } else {
-                            let mut acc = Interval::ZERO;
+                            let mut acc = zero;
                             for j in 1..=k {
-                                acc += Interval::point(j as f64) * at(a, j) * aux[p + k - j];
+                                acc = acc + num(j) * at(a, j) * aux[p + k - j];
                             }
-                            acc * k_inv(k)
+                            acc * kinv(k)
                         };
                         c[i * l + k] = t;
-                        let mut sq = Interval::ZERO;
+                        let mut sq = zero;
                         for j in 0..=k {
-                            sq += c[i * l + j] * c[i * l + k - j];
+                            sq = sq + c[i * l + j] * c[i * l + k - j];
                         }
-                        aux[p + k] = if k == 0 { Interval::ONE - sq } else { -sq };
+                        aux[p + k] = if k == 0 { C::cst(1.0) - sq } else { zero - sq };
                         t
                     }
                     Op::Atan(a) => {
                         // r' = a' / (1 + a²): r_k = (1/k) q_{k−1}, q (1 + a²) = a'
                         if k == 0 {
-                            at(a, 0).atan()
+                            IReal::atan(at(a, 0))
                         } else {
                             return Err(IntervalError::Dimension(format!(
                                 "atan of a time-varying argument (node {i}) is not supported"
@@ -281,13 +292,13 @@ impl Tape {
                     }
                     Op::Sqrt(a) => {
                         if k == 0 {
-                            at(a, 0).sqrt()?
+                            IReal::sqrt(at(a, 0))?
                         } else {
                             let mut acc = at(a, k);
                             for j in 1..k {
-                                acc -= c[i * l + j] * c[i * l + k - j];
+                                acc = acc - c[i * l + j] * c[i * l + k - j];
                             }
-                            acc.checked_div(c[i * l] * Interval::point(2.0))?
+                            acc.div(c[i * l] * C::cst(2.0))?
                         }
                     }
                 };
@@ -296,7 +307,7 @@ impl Tape {
             if k + 1 < l {
                 for (j, x) in xs.iter_mut().enumerate() {
                     let o = self.outputs[j] as usize;
-                    x.push(c[o * l + k] * k_inv(k + 1));
+                    x.push(c[o * l + k] * kinv(k + 1));
                 }
             }
         }
