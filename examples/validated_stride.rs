@@ -52,14 +52,9 @@ fn main() {
         b.err[1].rad()
     );
     let mut inside = 0;
-    let n = 100;
-    for k in 0..n {
-        // a deterministic low-discrepancy spread over the box, corners included
-        let u = [(k % 10) as f64 / 9.0, (k / 10) as f64 / 9.0];
-        let zz = [
-            z[0].lo() + u[0] * z[0].width(),
-            z[1].lo() + u[1] * z[1].width(),
-        ];
+    let grid = b.grid(10);
+    let n = grid.len();
+    for zz in grid {
         let f = stride(
             &biped,
             &g.steps,

@@ -44,12 +44,10 @@ fn a_validated_stride_contains_the_float_strides_and_flags_a_wrong_fit() {
     );
     assert!(b.durations.iter().all(|d| d.lo() > 0.2 && d.hi() < 1.0));
     let mut worst = 0.0f64;
-    for k in 0..100 {
-        let u = [(k % 10) as f64 / 9.0, (k / 10) as f64 / 9.0];
-        let zz = [
-            z[0].lo() + u[0] * z[0].width(),
-            z[1].lo() + u[1] * z[1].width(),
-        ];
+    let grid = b.grid(10);
+    assert_eq!(grid.len(), 100);
+    assert!(grid.contains(&[z[0].lo(), z[1].lo()]) && grid.contains(&[z[0].hi(), z[1].hi()]));
+    for zz in grid {
         let f = stride(
             &biped,
             &g.steps,

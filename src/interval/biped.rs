@@ -85,8 +85,6 @@ struct Step<'a> {
     /// Post-impact (relabelled) velocity = `K w`.
     k: [[Interval; 2]; 9],
     phase: Phase,
-    /// Propagate with the order-2 Taylor polynomial (needs `D²f`, by hyper-duals).
-    order2: bool,
     /// Order `K` of the Taylor method for the centre (0: off).
     taylor: usize,
     /// Use the high-order Taylor Jacobian (`IntervalField::taylor_jacobian`).
@@ -312,38 +310,24 @@ fn centred(point: &[Interval], dual: &[IDual<DIM>], x: &[Interval]) -> IVec {
         .collect()
 }
 
-/// Profile counters (ns) of the field's evaluations: eval, jacobian, D², Taylor.
-pub static PROFILE: [std::sync::atomic::AtomicU64; 4] =
-    [const { std::sync::atomic::AtomicU64::new(0) }; 4];
-
-fn timed<T>(i: usize, f: impl FnOnce() -> T) -> T {
-    let t = std::time::Instant::now();
-    let r = f();
-    PROFILE[i].fetch_add(
-        t.elapsed().as_nanos() as u64,
-        std::sync::atomic::Ordering::Relaxed,
-    );
-    r
-}
-
 impl IntervalField for Step<'_> {
     fn dim(&self) -> usize {
         DIM
     }
     fn eval(&self, x: &[Interval]) -> R<IVec> {
-        timed(0, || self.eval_inner(x))
+        self.eval_inner(x)
     }
     fn jacobian(&self, x: &[Interval]) -> R<IMatrix> {
-        timed(1, || self.jacobian_inner(x))
+        self.jacobian_inner(x)
     }
     fn taylor_order(&self) -> usize {
         self.taylor
     }
     fn taylor(&self, x: &[Interval], order: usize) -> Option<R<Vec<IVec>>> {
-        timed(3, || self.taylor_inner(x, order))
+        self.taylor_inner(x, order)
     }
     fn second_derivative(&self, x: &[Interval], u: &[Interval], v: &[Interval]) -> Option<R<IVec>> {
-        timed(2, || self.second_inner(x, u, v))
+        self.second_inner(x, u, v)
     }
     fn taylor_jacobian(
         &self,
@@ -425,9 +409,6 @@ impl Step<'_> {
         )
     }
     fn second_inner(&self, x: &[Interval], u: &[Interval], v: &[Interval]) -> Option<R<IVec>> {
-        if !self.order2 {
-            return None;
-        }
         if let Err(e) = Self::check_stall(x) {
             return Some(Err(e));
         }
@@ -750,6 +731,13 @@ impl StrideBox {
         self.hull[0].contains(p[0]) && self.hull[1].contains(p[1])
     }
 
+    /// An `n × n` grid of the box `Z`, corners included (`n ≥ 2`), row by row in `z₁`.
+    pub fn grid(&self, n: usize) -> Vec<[f64; 2]> {
+        let at =
+            |k: usize, i: usize| self.z[k].lo() + (i as f64 / (n - 1) as f64) * self.z[k].width();
+        (0..n * n).map(|k| [at(0, k % n), at(1, k / n)]).collect()
+    }
+
     /// The enclosure of `ρ_p(z)` for one `z ∈ Z`: `x̂ + C(z − ẑ) + E` (tighter than the hull).
     pub fn at(&self, z: [f64; 2]) -> [Interval; 2] {
         let dz = [0, 1].map(|k| Interval::point(z[k]) - Interval::point(self.z[k].mid()));
@@ -800,7 +788,6 @@ impl<'a> ValidatedGait<'a> {
             q_plus: imp.q,
             k: imp.k,
             phase,
-            order2: true,
             taylor: self.taylor_order,
             taylor_jacobian: self.taylor_jacobian,
             tape: std::sync::OnceLock::new(),
@@ -819,7 +806,6 @@ impl<'a> ValidatedGait<'a> {
             q_plus: [Interval::ZERO; 9],
             k: [[Interval::ZERO; 2]; 9],
             phase: Phase::Nominal,
-            order2: true,
             taylor: TAYLOR_ORDER,
             taylor_jacobian: false,
             tape: std::sync::OnceLock::new(),
