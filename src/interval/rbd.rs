@@ -308,6 +308,154 @@ impl IReal for IHyper {
     }
 }
 
+/// A second-order forward-mode jet over intervals in `N` variables: `v` encloses the value,
+/// `d[j]` the partial `∂/∂xⱼ` and `h[j][k]` the second partial `∂²/∂xⱼ∂xₖ`, all over a box
+/// (seeded with point unit vectors, so that the terms of a second derivative cancel as they
+/// do at a point and only the box's values are intervals). Its use: the centred Jacobian
+/// `Df(X) ⊆ Df(x̂) + Σₖ ∂ₖDf(X) (Xₖ − x̂ₖ)`, whose width is second order in `X − x̂` (the
+/// naive `Df(X)` is first order, with the dependency effect of every interval product).
+/// `h` is symmetric; only `k ≥ j` is computed, the rest mirrored.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct IJet2<const N: usize> {
+    pub v: Interval,
+    pub d: [Interval; N],
+    pub h: [[Interval; N]; N],
+}
+
+impl<const N: usize> IJet2<N> {
+    /// The variable `xⱼ ∈ v` (seed `∂xⱼ/∂xⱼ = 1`).
+    pub fn var(v: Interval, j: usize) -> Self {
+        let mut d = [Interval::ZERO; N];
+        d[j] = Interval::ONE;
+        IJet2 {
+            v,
+            d,
+            h: [[Interval::ZERO; N]; N],
+        }
+    }
+
+    #[allow(clippy::needless_range_loop)] // the upper triangle, mirrored
+    fn sym(f: impl Fn(usize, usize) -> Interval) -> [[Interval; N]; N] {
+        let mut h = [[Interval::ZERO; N]; N];
+        for j in 0..N {
+            for k in j..N {
+                let x = f(j, k);
+                h[j][k] = x;
+                h[k][j] = x;
+            }
+        }
+        h
+    }
+
+    /// `f(self)` from `f(v), f'(v), f''(v)`.
+    fn chain(self, f0: Interval, f1: Interval, f2: Interval) -> Self {
+        let f2d: [Interval; N] = std::array::from_fn(|j| f2 * self.d[j]);
+        IJet2 {
+            v: f0,
+            d: std::array::from_fn(|j| f1 * self.d[j]),
+            h: Self::sym(|j, k| f1 * self.h[j][k] + f2d[j] * self.d[k]),
+        }
+    }
+}
+
+impl<const N: usize> Add for IJet2<N> {
+    type Output = Self;
+    fn add(self, o: Self) -> Self {
+        IJet2 {
+            v: self.v + o.v,
+            d: std::array::from_fn(|j| self.d[j] + o.d[j]),
+            h: Self::sym(|j, k| self.h[j][k] + o.h[j][k]),
+        }
+    }
+}
+
+impl<const N: usize> Sub for IJet2<N> {
+    type Output = Self;
+    fn sub(self, o: Self) -> Self {
+        IJet2 {
+            v: self.v - o.v,
+            d: std::array::from_fn(|j| self.d[j] - o.d[j]),
+            h: Self::sym(|j, k| self.h[j][k] - o.h[j][k]),
+        }
+    }
+}
+
+impl<const N: usize> Mul for IJet2<N> {
+    type Output = Self;
+    #[allow(clippy::suspicious_arithmetic_impl)]
+    fn mul(self, o: Self) -> Self {
+        IJet2 {
+            v: self.v * o.v,
+            d: std::array::from_fn(|j| self.d[j] * o.v + self.v * o.d[j]),
+            h: Self::sym(|j, k| {
+                self.h[j][k] * o.v + self.d[j] * o.d[k] + self.d[k] * o.d[j] + self.v * o.h[j][k]
+            }),
+        }
+    }
+}
+
+impl<const N: usize> IScalar for IJet2<N> {
+    fn cst(x: f64) -> Self {
+        IJet2::from_interval(Interval::point(x))
+    }
+    fn sin(self) -> Self {
+        let (s, c) = (self.v.sin(), self.v.cos());
+        self.chain(s, c, -s)
+    }
+    fn cos(self) -> Self {
+        let (s, c) = (self.v.sin(), self.v.cos());
+        self.chain(c, -s, -c)
+    }
+}
+
+impl<const N: usize> IReal for IJet2<N> {
+    /// From `x = q y`: `q_j = (x_j − q y_j)/y`,
+    /// `q_jk = (x_jk − q_j y_k − q_k y_j − q y_jk)/y`.
+    #[allow(clippy::needless_range_loop)] // partials of several operands by index
+    fn div(self, o: Self) -> Result<Self, IntervalError> {
+        let q = self.v.checked_div(o.v)?;
+        let mut d = [Interval::ZERO; N];
+        for j in 0..N {
+            d[j] = (self.d[j] - q * o.d[j]).checked_div(o.v)?;
+        }
+        let mut h = [[Interval::ZERO; N]; N];
+        for j in 0..N {
+            for k in j..N {
+                let x = (self.h[j][k] - d[j] * o.d[k] - d[k] * o.d[j] - q * o.h[j][k])
+                    .checked_div(o.v)?;
+                h[j][k] = x;
+                h[k][j] = x;
+            }
+        }
+        Ok(IJet2 { v: q, d, h })
+    }
+    fn tanh(self) -> Self {
+        let t = self.v.tanh();
+        let d1 = Interval::ONE - t.sqr();
+        self.chain(t, d1, Interval::point(-2.0) * t * d1)
+    }
+    fn atan(self) -> Self {
+        let d1 = Interval::ONE / (Interval::ONE + self.v.sqr());
+        self.chain(self.v.atan(), d1, Interval::point(-2.0) * self.v * d1.sqr())
+    }
+    fn sqrt(self) -> Result<Self, IntervalError> {
+        let r = self.v.sqrt()?;
+        let d1 = Interval::ONE.checked_div(r * Interval::point(2.0))?;
+        let d2 = -(d1.checked_div(self.v * Interval::point(2.0))?);
+        Ok(self.chain(r, d1, d2))
+    }
+    fn value(self) -> Interval {
+        self.v
+    }
+    fn from_interval(x: Interval) -> Self {
+        IJet2 {
+            v: x,
+            d: [Interval::ZERO; N],
+            h: [[Interval::ZERO; N]; N],
+        }
+    }
+}
+
 pub(crate) type V3<T> = [T; 3];
 pub(crate) type M3<T> = [[T; 3]; 3];
 
@@ -891,5 +1039,86 @@ mod tests {
             h.ab
         );
         assert!(h.ab.width() < 1e-12, "{:?}", h.ab);
+    }
+
+    /// `IJet2` agrees with `IHyper` at a point entry by entry (every `IReal` operation), and
+    /// over a box its gradient and Hessian enclose the point values at sampled points, and the
+    /// centred Jacobian built from it (`∇f(x̂) + H(X)(X − x̂)`) encloses them too while being far
+    /// narrower than the naive gradient over the box.
+    #[test]
+    #[allow(clippy::needless_range_loop)] // partials and Hessian entries by index
+    fn second_order_jet_matches_hyper_duals_and_encloses() {
+        fn f<T: IReal>(x: &[T; 3]) -> T {
+            let a = x[0].sin() * x[1] - x[2].cos() * x[0];
+            let b = (T::cst(1.0) + x[0] * x[0])
+                .div(T::cst(2.0) + x[1].cos())
+                .unwrap();
+            // zero, written so that interval arithmetic does not see it cancel (the dependency
+            // effect that the centred form removes)
+            let s = x[0] + x[1];
+            let zero = s * s - x[0] * x[0] - T::cst(2.0) * x[0] * x[1] - x[1] * x[1];
+            a + (b * x[2]).tanh()
+                + (x[0] * x[1]).atan()
+                + (T::cst(2.0) + x[2]).sqrt().unwrap()
+                + T::cst(100.0) * zero
+        }
+        let unit = |j: usize| -> [f64; 3] { std::array::from_fn(|i| f64::from(i == j)) };
+        let hyper_at = |p: [f64; 3], j: usize, k: usize| -> IHyper {
+            let (a, b) = (unit(j), unit(k));
+            f(&std::array::from_fn(|i| IHyper {
+                v: Interval::point(p[i]),
+                a: Interval::point(a[i]),
+                b: Interval::point(b[i]),
+                ab: Interval::ZERO,
+            }))
+        };
+        let jet_on = |x: [Interval; 3]| f(&std::array::from_fn(|i| IJet2::<3>::var(x[i], i)));
+        let c = [0.37, -0.81, 0.55];
+        let at_c = jet_on(c.map(Interval::point));
+        for j in 0..3 {
+            for k in 0..3 {
+                let h = hyper_at(c, j, k);
+                assert!(
+                    at_c.d[j].intersect(h.a).is_some(),
+                    "∂{j}: {:?} vs {:?}",
+                    at_c.d[j],
+                    h.a
+                );
+                assert!(
+                    at_c.h[j][k].intersect(h.ab).is_some() && at_c.h[j][k].width() < 1e-12,
+                    "∂{j}∂{k}: {:?} vs {:?}",
+                    at_c.h[j][k],
+                    h.ab
+                );
+                assert_eq!(at_c.h[j][k], at_c.h[k][j]);
+            }
+        }
+        let r = 1e-3;
+        let xb = c.map(|v| Interval::centered(v, r));
+        let jet = jet_on(xb);
+        let u: [Interval; 3] = std::array::from_fn(|i| xb[i] - Interval::point(c[i]));
+        let centred: [Interval; 3] =
+            std::array::from_fn(|j| (0..3).fold(at_c.d[j], |acc, k| acc + jet.h[j][k] * u[k]));
+        for s in 0..27 {
+            let p: [f64; 3] =
+                std::array::from_fn(|i| c[i] + r * ((s / 3usize.pow(i as u32)) % 3) as f64 - r);
+            for j in 0..3 {
+                let g = hyper_at(p, j, j).a.mid();
+                assert!(
+                    jet.d[j].contains(g) && centred[j].contains(g),
+                    "∂{j} at {p:?}"
+                );
+                for k in 0..3 {
+                    assert!(
+                        jet.h[j][k].contains(hyper_at(p, j, k).ab.mid()),
+                        "∂{j}∂{k} at {p:?}"
+                    );
+                }
+            }
+        }
+        let (wn, wc) = (0..3).fold((0.0f64, 0.0f64), |(a, b), j| {
+            (a.max(jet.d[j].width()), b.max(centred[j].width()))
+        });
+        assert!(wc < 0.5 * wn, "centred {wc:e} vs naive {wn:e}");
     }
 }
