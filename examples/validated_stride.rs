@@ -1,9 +1,10 @@
 //! A validated stride of a built-in gait over a box, checked against float strides and the
 //! reference certificate's fitted map:
-//! `cargo run --release --example validated_stride -- <gait 0|1|2> <radius> [h_max] [tol] [dz0 dz1] [order] [taylor_jacobian 0|1] [theta_param 0|1]`
+//! `cargo run --release --example validated_stride -- <gait 0|1|2> <radius> [h_max] [tol] [dz0 dz1] [order] [taylor_jacobian 0|1] [theta_param 0|1] [centred_orders]`
 //! (a box of that radius about z*p + dz; Taylor order 10 by default; taylor_jacobian 1: the
 //! high-order Taylor Jacobian, ~3.5× slower and ~10× narrower at r = 1e-5; theta_param 1, the
-//! default: integrate in the phase θ, 0: in time).
+//! default: integrate in the phase θ, 0: in time; centred_orders m > 0, with taylor_jacobian 1:
+//! the Taylor Jacobian's orders 1..=m in the centred form, 3 in the README's rows).
 use safeswitch::biped::{Biped, ConstantForce, GaitFile, StepOptions, stride};
 use safeswitch::interval::biped::{RationalMap, ValidatedGait};
 use safeswitch::interval::{FlowOptions, Interval};
@@ -26,6 +27,7 @@ fn main() {
     vg.taylor_order = arg(7, 10.0) as usize;
     vg.taylor_jacobian = arg(8, 0.0) != 0.0;
     vg.theta_param = arg(9, 1.0) != 0.0;
+    vg.centred_orders = arg(10, 0.0) as usize;
     let zs = [
         g.fixed_point[0] + arg(5, 0.0),
         g.fixed_point[1] + arg(6, 0.0),

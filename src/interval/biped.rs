@@ -33,7 +33,7 @@ use super::flow::{
 };
 use super::linalg::{self, IMatrix, IVec, vmid, vpoint};
 use super::rbd::{
-    IDual, IHyper, IReal, IScalar, crba_from, kinematics, mass_weighted_com_jacobian,
+    IDual, IHyper, IJet2, IReal, IScalar, crba_from, kinematics, mass_weighted_com_jacobian,
     point_jacobian, point_position, rnea_from,
 };
 use super::tape::{Tape, record};
@@ -64,6 +64,14 @@ pub struct ValidatedGait<'a> {
     /// ~4.7× the cost per step, but boxes up to 1e-6 (and wider, see the README) close. Off by
     /// default.
     pub taylor_jacobian: bool,
+    /// With `taylor_jacobian`: enclose the Jacobian's Taylor coefficients of orders
+    /// `1..=centred_orders` in the centred form `V_m(x̂) + ∂V_m(X)(X − x̂)` (second-order jets,
+    /// [`IJet2`], over the set's hull) instead of `V_m(X)` (`proofs/validated-numerics.md`
+    /// §4c), and every Jacobian of the field over a box likewise. The naive form over a hull
+    /// of width 5·10⁻⁵ is ~40× wider than the linearised range (the dependency effect of
+    /// interval products in the rigid-body algorithms); the centred one is not. 0 (default):
+    /// off; 3 is what the README's rows use.
+    pub centred_orders: usize,
     /// Integrate in the phase `θ` instead of time (`dx/dθ = f(x)/θ̇`, on by default): every
     /// point of a set then reaches `σ = 1` at the same `θ`, the touchdown's spread is only that
     /// of `θ_td(u)`, and the strong `θ`-dependence of the post-impact field is no longer a
@@ -97,6 +105,8 @@ struct Step<'a> {
     taylor: usize,
     /// Use the high-order Taylor Jacobian (`IntervalField::taylor_jacobian`).
     taylor_jacobian: bool,
+    /// Its coefficients of orders `1..=centred` in the centred form (0: none).
+    centred: usize,
     /// Parametrise by the phase `θ` instead of time: the field divided by `θ̇`.
     theta_param: bool,
     /// The field recorded for the Taylor method (on first use).
@@ -319,6 +329,29 @@ fn duals(x: &[Interval]) -> [IDual<DIM>; DIM] {
     std::array::from_fn(|j| IDual::var(x[j], j))
 }
 
+fn jets(x: &[Interval]) -> [IJet2<DIM>; DIM] {
+    std::array::from_fn(|j| IJet2::var(x[j], j))
+}
+
+/// The centred enclosure `(A(x̂) + Σₖ ∂ₖA(X)(Xₖ − x̂ₖ)) ∩ A(X)` of a Jacobian-like matrix
+/// `A(y)_{ij} = ∂g_i/∂y_j` over the box `X` from `A(x̂)` (`at_c`) and the jets of `g` over `X`
+/// (mean-value theorem on each entry along the segment from `x̂`, which stays in `X`).
+fn centred_matrix<'j>(
+    x: &[Interval],
+    c: &[Interval],
+    at_c: impl Fn(usize, usize) -> Interval,
+    jet: impl Fn(usize) -> (&'j IJet2<DIM>, [Interval; DIM]),
+) -> IMatrix {
+    let u: Vec<Interval> = (0..DIM).map(|k| x[k] - c[k]).collect();
+    IMatrix::from_fn(DIM, DIM, |i, j| {
+        // the jet's own gradient and a dual's over the same box both enclose A(X)
+        let (g, d) = jet(i);
+        let naive = g.d[j].intersect(d[j]).unwrap_or(g.d[j]);
+        let cf = (0..DIM).fold(at_c(i, j), |acc, k| acc + g.h[j][k] * u[k]);
+        cf.intersect(naive).unwrap_or(cf)
+    })
+}
+
 /// `f(X) ⊆ f(x̂) ∩ … + Df(X)(X − x̂)` (mean-value form), intersected with the naive value.
 fn centred(point: &[Interval], dual: &[IDual<DIM>], x: &[Interval]) -> IVec {
     let c: Vec<f64> = vmid(x);
@@ -371,19 +404,57 @@ impl IntervalField for Step<'_> {
             Self::check_stall(e)?;
             let tape = self.tape()?;
             let k = self.taylor;
-            let (ch, ce) = rayon::join(
-                || tape.solution_coefficients_of(&duals(hull), k - 1),
-                || tape.solution_coefficients_of(&duals(e), k),
-            );
-            let (ch, ce) = (ch?, ce?);
             let hi = Interval::point(h);
             let at = |c: &Vec<Vec<IDual<DIM>>>, m: usize| {
                 IMatrix::from_fn(DIM, DIM, |i, j| c[m][i].d[j])
             };
+            let (ch, ce) = if self.centred > 0 && !hull.iter().all(|v| v.is_point()) {
+                // orders 1..=mm centred (second-order jets over the hull, duals at its
+                // midpoint), the higher ones as they are (duals over the hull)
+                let mm = self.centred.min(k - 1);
+                let c = vpoint(&vmid(hull));
+                let ((jh, cc), (dh, ce)) = rayon::join(
+                    || {
+                        rayon::join(
+                            || tape.solution_coefficients_of(&jets(hull), mm),
+                            || tape.solution_coefficients_of(&duals(&c), mm),
+                        )
+                    },
+                    || {
+                        rayon::join(
+                            || tape.solution_coefficients_of(&duals(hull), k - 1),
+                            || tape.solution_coefficients_of(&duals(e), k),
+                        )
+                    },
+                );
+                let (jh, cc, dh, ce) = (jh?, cc?, dh?, ce?);
+                let ch: Vec<IMatrix> = (0..k)
+                    .map(|m| {
+                        if m <= mm {
+                            centred_matrix(
+                                hull,
+                                &c,
+                                |i, j| cc[m][i].d[j],
+                                |i| (&jh[m][i], dh[m][i].d),
+                            )
+                        } else {
+                            at(&dh, m)
+                        }
+                    })
+                    .collect();
+                (ch, ce)
+            } else {
+                let (ch, ce) = rayon::join(
+                    || tape.solution_coefficients_of(&duals(hull), k - 1),
+                    || tape.solution_coefficients_of(&duals(e), k),
+                );
+                let (ch, ce) = (ch?, ce?);
+                ((0..k).map(|m| at(&ch, m)).collect(), ce)
+            };
             let rem = at(&ce, k).mul(w).scale(hi.powi(k as i32)?);
-            let mut poly = at(&ch, k - 1);
+            let mut poly = ch[k - 1].clone();
             for m in (0..k - 1).rev() {
-                poly = poly.scale(hi).add(&at(&ch, m));
+                poly = poly.scale(hi).add(&ch[m]);
             }
             Ok(poly.add(&rem))
         })())
@@ -403,8 +474,25 @@ impl Step<'_> {
     }
     fn jacobian_inner(&self, x: &[Interval]) -> R<IMatrix> {
         Self::check_stall(x)?;
+        if self.centred > 0 && !x.iter().all(|v| v.is_point()) {
+            return self.centred_jacobian(x);
+        }
         let fd = self.field_duals(x)?;
         Ok(IMatrix::from_fn(DIM, DIM, |i, j| fd[i].d[j]))
+    }
+
+    /// `Df(X) ⊆ (Df(x̂) + Σₖ ∂ₖDf(X)(Xₖ − x̂ₖ)) ∩ Df(X)` (§4c for the field itself: one
+    /// [`IJet2`] evaluation over `X`, one dual at the midpoint).
+    fn centred_jacobian(&self, x: &[Interval]) -> R<IMatrix> {
+        let c = vpoint(&vmid(x));
+        let (at_c, jet) = rayon::join(|| self.field_duals(&c), || self.field(&jets(x)));
+        let (at_c, jet) = (at_c?, jet?);
+        Ok(centred_matrix(
+            x,
+            &c,
+            |i, j| at_c[i].d[j],
+            |i| (&jet[i], jet[i].d),
+        ))
     }
 
     /// The field on `IDual<7>` over the box `x`, as two parallel evaluations on the partials
@@ -815,6 +903,7 @@ impl<'a> ValidatedGait<'a> {
             gait,
             taylor_order: TAYLOR_ORDER,
             taylor_jacobian: false,
+            centred_orders: 0,
             theta_param: true,
         })
     }
@@ -830,6 +919,7 @@ impl<'a> ValidatedGait<'a> {
             phase,
             taylor: self.taylor_order,
             taylor_jacobian: self.taylor_jacobian,
+            centred: self.centred_orders,
             theta_param: self.theta_param,
             tape: std::sync::OnceLock::new(),
         }
@@ -849,6 +939,7 @@ impl<'a> ValidatedGait<'a> {
             phase: Phase::Nominal,
             taylor: TAYLOR_ORDER,
             taylor_jacobian: false,
+            centred: 0,
             theta_param: false,
             tape: std::sync::OnceLock::new(),
         };
@@ -978,6 +1069,9 @@ pub struct RationalMap {
     pub terms: [Vec<(BigRational, [u32; 2])>; 2],
 }
 
+/// Both components' terms `(c, [i, j])` of a polynomial map.
+type MapTerms = [Vec<(BigRational, [u32; 2])>; 2];
+
 /// The tightest float interval around a rational.
 pub fn enclose(q: &BigRational) -> Interval {
     let mut lo = crate::rational::to_f64(q);
@@ -1024,36 +1118,51 @@ impl RationalMap {
         }))
     }
 
-    /// `∂p_c/∂z_k` over the box `z` (interval evaluation).
-    fn gradient(&self, z: &[Interval; 2]) -> Result<[[Interval; 2]; 2], IntervalError> {
-        let mut g = [[Interval::ZERO; 2]; 2];
-        for c in 0..2 {
+    /// The coefficients of `p` re-expanded about `zc` exactly: `p_c(zc + δ) = Σ a δ₀ⁱ δ₁ʲ`,
+    /// as `(a, [i, j])` (binomial expansion of every term, in rational arithmetic).
+    fn shifted(&self, zc: [f64; 2]) -> Result<MapTerms, IntervalError> {
+        let bad = |x: f64| IntervalError::Domain {
+            op: "the fitted map's expansion point",
+            arg: Interval::point_or_inf(x),
+        };
+        let zq = [
+            BigRational::from_float(zc[0]).ok_or_else(|| bad(zc[0]))?,
+            BigRational::from_float(zc[1]).ok_or_else(|| bad(zc[1]))?,
+        ];
+        let binom = |n: u32, k: u32| -> BigRational {
+            let mut b = num_bigint::BigInt::from(1);
+            for m in 0..k {
+                b = b * (n - m) / (m + 1);
+            }
+            BigRational::from_integer(b)
+        };
+        Ok(std::array::from_fn(|c| {
+            let mut acc: std::collections::BTreeMap<[u32; 2], BigRational> = Default::default();
             for (coef, e) in &self.terms[c] {
-                let ci = enclose(coef);
-                for k in 0..2 {
-                    if e[k] == 0 {
-                        continue;
+                for i in 0..=e[0] {
+                    for j in 0..=e[1] {
+                        let t = coef
+                            * binom(e[0], i)
+                            * binom(e[1], j)
+                            * num_traits::pow(zq[0].clone(), (e[0] - i) as usize)
+                            * num_traits::pow(zq[1].clone(), (e[1] - j) as usize);
+                        *acc.entry([i, j])
+                            .or_insert_with(|| BigRational::from_integer(0.into())) += t;
                     }
-                    let mut t = ci * Interval::point(e[k] as f64);
-                    for v in 0..2 {
-                        let p = if v == k { e[v] - 1 } else { e[v] };
-                        if p > 0 {
-                            t *= z[v].powi(p as i32)?;
-                        }
-                    }
-                    g[c][k] += t;
                 }
             }
-        }
-        Ok(g)
+            acc.into_iter().map(|(e, a)| (a, e)).collect()
+        }))
     }
 
-    /// The residual bound over the stride box `b`: with `ρ_p(z) ∈ x̂ + C(z − ẑ) + E` and the
-    /// mean-value form of `p`, `ρ_p(z) − p(z) ∈ (x̂ − p(ẑ)) + (C − Dp(Z))(Z − ẑ) + E`.
+    /// The residual bound over the stride box `b`: with `ρ_p(z) ∈ x̂ + C(z − ẑ) + E` and `p`
+    /// re-expanded exactly about the box centre, `p(ẑ + δ) = p(ẑ) + ∇p(ẑ)δ + q(δ)` (`q` of
+    /// order ≥ 2), `ρ_p(z) − p(z) ∈ (x̂ − p(ẑ)) + (C − ∇p(ẑ))(Z − ẑ) − q(Z − ẑ) + E`: the
+    /// linear parts cancel before any interval is formed, so the bound is the enclosure's
+    /// error, the Jacobians' mismatch times the box and `p`'s curvature times its square.
     pub fn residual(&self, b: &StrideBox) -> Result<ResidualBound, IntervalError> {
         let zc = [b.z[0].mid(), b.z[1].mid()];
-        let pc = self.at_point(zc)?;
-        let g = self.gradient(&b.z)?;
+        let shifted = self.shifted(zc)?;
         let dz = [
             b.z[0] - Interval::point(zc[0]),
             b.z[1] - Interval::point(zc[1]),
@@ -1061,11 +1170,27 @@ impl RationalMap {
         let mut res = [Interval::ZERO; 2];
         let mut at_c = [Interval::ZERO; 2];
         for c in 0..2 {
-            at_c[c] = Interval::point(b.center[c]) - pc[c] + b.err[c];
-            res[c] = at_c[c];
-            for k in 0..2 {
-                res[c] += (Interval::point(b.c[c][k]) - g[c][k]) * dz[k];
+            let mut lin = Interval::ZERO;
+            let mut rest = Interval::ZERO;
+            let mut p0 = Interval::ZERO;
+            for (a, e) in &shifted[c] {
+                let ai = enclose(a);
+                match e {
+                    [0, 0] => p0 = ai,
+                    [1, 0] | [0, 1] => {
+                        let k = usize::from(e[1] == 1);
+                        lin += (Interval::point(b.c[c][k]) - ai) * dz[k];
+                    }
+                    _ => rest += ai * dz[0].powi(e[0] as i32)? * dz[1].powi(e[1] as i32)?,
+                }
             }
+            for (k, d) in dz.iter().enumerate() {
+                if !shifted[c].iter().any(|(_, e)| e[k] == 1 && e[1 - k] == 0) {
+                    lin += Interval::point(b.c[c][k]) * *d;
+                }
+            }
+            at_c[c] = Interval::point(b.center[c]) - p0 + b.err[c];
+            res[c] = at_c[c] + lin - rest;
         }
         let norm = |v: &[Interval; 2], f: fn(Interval) -> f64| {
             (Interval::point(f(v[0])).sqr() + Interval::point(f(v[1])).sqr()).sqrt()
@@ -1110,6 +1235,91 @@ mod tests {
 
     fn close(i: Interval, x: f64, tol: f64) -> bool {
         i.inflate(tol * (1.0 + x.abs())).contains(x)
+    }
+
+    /// The residual over a box against a known map: `ρ` affine (the box's own `x̂ + C(z − ẑ)`,
+    /// `E = 0`) and `p` a cubic with rational coefficients whose tangent at the box centre is
+    /// `C` up to float rounding, offset by `δ`. The bound must hold at every grid point (exact
+    /// rational residuals) and be within 1.5× the largest of them — the linear parts cancel
+    /// exactly, so a box of radius 10⁻² costs only `p`'s curvature, `O(r²)`.
+    #[test]
+    fn residual_over_a_box_cancels_the_linear_parts() {
+        let q = |n: i64, d: i64| BigRational::new(n.into(), d.into());
+        let map = RationalMap {
+            terms: [
+                vec![
+                    (q(1, 3), [0, 0]),
+                    (q(2, 1), [1, 0]),
+                    (q(-1, 1), [1, 1]),
+                    (q(5, 7), [3, 0]),
+                ],
+                vec![(q(-1, 1), [0, 1]), (q(3, 11), [2, 2]), (q(1, 5), [0, 3])],
+            ],
+        };
+        let (zc, r, delta): ([f64; 2], f64, f64) = ([0.9, 1.3], 1e-2, 3e-4);
+        let p = |z: [f64; 2]| {
+            [
+                1.0 / 3.0 + 2.0 * z[0] - z[0] * z[1] + 5.0 / 7.0 * z[0].powi(3),
+                -z[1] + 3.0 / 11.0 * z[0].powi(2) * z[1].powi(2) + 0.2 * z[1].powi(3),
+            ]
+        };
+        let grad = [
+            [2.0 - zc[1] + 15.0 / 7.0 * zc[0].powi(2), -zc[0]],
+            [
+                6.0 / 11.0 * zc[0] * zc[1].powi(2),
+                -1.0 + 6.0 / 11.0 * zc[0].powi(2) * zc[1] + 0.6 * zc[1].powi(2),
+            ],
+        ];
+        let pc = p(zc);
+        let b = StrideBox {
+            z: zc.map(|v| Interval::centered(v, r)),
+            center: [pc[0] + delta, pc[1]],
+            c: grad,
+            err: [Interval::ZERO; 2],
+            hull: [Interval::ZERO; 2],
+            steps: 0,
+            lengths: [Interval::ZERO; 2],
+            durations: [Interval::ZERO; 2],
+            straddled: 0,
+        };
+        let bound = map.residual(&b).unwrap();
+        let fq = |x: f64| BigRational::from_float(x).unwrap();
+        let mut worst = 0.0f64;
+        for i in 0..=10 {
+            for j in 0..=10 {
+                let z = [
+                    b.z[0].lo() + 0.2 * r * i as f64,
+                    b.z[1].lo() + 0.2 * r * j as f64,
+                ];
+                let zq = z.map(fq);
+                let dz = [zq[0].clone() - fq(zc[0]), zq[1].clone() - fq(zc[1])];
+                let mut n2 = 0.0;
+                for c in 0..2 {
+                    let rho = fq(b.center[c]) + fq(b.c[c][0]) * &dz[0] + fq(b.c[c][1]) * &dz[1];
+                    let mut pz = BigRational::from_integer(0.into());
+                    for (a, e) in &map.terms[c] {
+                        pz += a
+                            * num_traits::pow(zq[0].clone(), e[0] as usize)
+                            * num_traits::pow(zq[1].clone(), e[1] as usize);
+                    }
+                    n2 += crate::rational::to_f64(&(rho - pz)).powi(2);
+                }
+                worst = worst.max(n2.sqrt());
+            }
+        }
+        assert!(
+            bound.upper >= worst,
+            "bound {} below a sampled residual {worst}",
+            bound.upper
+        );
+        assert!(bound.lower <= delta * (1.0 + 1e-9) && bound.lower >= delta * (1.0 - 1e-6));
+        // tight: the enclosure of p's second-order part over the box is its range up to the
+        // signs a corner can align
+        assert!(
+            bound.upper < 1.5 * worst,
+            "bound {} vs sampled {worst}",
+            bound.upper
+        );
     }
 
     /// The interval impact (two verified 15×15 solves, relabelling by interval duals) and the
@@ -1321,5 +1531,74 @@ mod tests {
             }
         }
         assert!(wt < 0.1 * w2, "Taylor width {wt:e} vs order-2 width {w2:e}");
+    }
+
+    /// §4c: the centred Taylor Jacobian over a hull contains the (point-narrow) Taylor
+    /// Jacobians of the hull's corners and centre, and is much narrower than §4b's form.
+    #[test]
+    fn centred_taylor_jacobian_encloses_the_flow_jacobians() {
+        let biped = Biped::builtin();
+        let (_, gaits) = GaitFile::builtin().gaits(&biped).unwrap();
+        let g = &gaits[0];
+        let vg = ValidatedGait::new(&biped, &g.steps).unwrap();
+        let imp = vg.first_impact().unwrap();
+        let mut step = vg.step(0, &imp, Phase::Corrected);
+        step.taylor_jacobian = true;
+        let z = g.fixed_point;
+        let r = 5e-5;
+        let zi = z.map(|v| Interval::centered(v, r));
+        let kz = |i: usize, z: [Interval; 2]| imp.k[i][0] * z[0] + imp.k[i][1] * z[1];
+        let hull = vec![imp.q[1], kz(0, zi), kz(1, zi), zi[0], zi[1], zi[0], zi[1]];
+        let (h, e) = (10..20)
+            .find_map(|k| {
+                let h = 0.5f64.powi(k);
+                flow::apriori(&step, &hull, h).unwrap().map(|e| (h, e))
+            })
+            .expect("an a-priori box");
+        let m = IntervalField::jacobian(&step, &e).unwrap();
+        let w = flow::apriori_variational(&m, h).expect("a variational box");
+        let tj = |step: &Step, x: &[Interval]| {
+            IntervalField::taylor_jacobian(step, x, &e, &w, h)
+                .unwrap()
+                .unwrap()
+        };
+        let naive = tj(&step, &hull);
+        step.centred = 3;
+        let centred = tj(&step, &hull);
+        let (mut wn, mut wc) = (0.0f64, 0.0f64);
+        for i in 0..DIM {
+            for j in 0..DIM {
+                wn = wn.max(naive[(i, j)].width());
+                wc = wc.max(centred[(i, j)].width());
+            }
+        }
+        assert!(wc < 0.2 * wn, "centred width {wc:e} vs naive {wn:e}");
+        // points of the hull: its 2⁶ corners (θ is a point) and its centre; their Jacobians
+        // are point-narrow and must meet the centred enclosure (a corner where every term of
+        // the mean-value sum has the sign of its coefficient reaches the edge of the enclosure,
+        // so a form narrower than the true range misses it)
+        for s in 0..=64usize {
+            let y: Vec<Interval> = (0..DIM)
+                .map(|k| {
+                    let x = hull[k];
+                    match (s, k) {
+                        (64, _) | (_, 0) => Interval::point(x.mid()),
+                        _ if s >> (k - 1) & 1 == 0 => Interval::point(x.lo()),
+                        _ => Interval::point(x.hi()),
+                    }
+                })
+                .collect();
+            let jp = tj(&step, &y);
+            for i in 0..DIM {
+                for j in 0..DIM {
+                    assert!(
+                        jp[(i, j)].intersect(centred[(i, j)]).is_some(),
+                        "point {s} J[{i}][{j}]: {:?} not in {:?}",
+                        jp[(i, j)],
+                        centred[(i, j)]
+                    );
+                }
+            }
+        }
     }
 }
