@@ -1483,6 +1483,29 @@ mod tests {
         assert!(td.contract(&off).is_err());
     }
 
+    /// The first step after the impact from the box of radius `r` about `z`: the post-impact
+    /// hull (`θ⁺`, `K z`, `z`, `z`), the step the integrator would take (the largest `2⁻ᵏ` with
+    /// an a-priori box), that box and the variational box over it.
+    fn first_step_boxes(
+        step: &Step,
+        imp: &ImpactMap,
+        z: [f64; 2],
+        r: f64,
+    ) -> (IVec, f64, IVec, IMatrix) {
+        let zi = z.map(|v| Interval::centered(v, r));
+        let kz = |i: usize| imp.k[i][0] * zi[0] + imp.k[i][1] * zi[1];
+        let hull = vec![imp.q[1], kz(0), kz(1), zi[0], zi[1], zi[0], zi[1]];
+        let (h, e) = (10..20)
+            .find_map(|k| {
+                let h = 0.5f64.powi(k);
+                flow::apriori(step, &hull, h).unwrap().map(|e| (h, e))
+            })
+            .expect("an a-priori box");
+        let m = IntervalField::jacobian(step, &e).unwrap();
+        let w = flow::apriori_variational(&m, h).expect("a variational box");
+        (hull, h, e, w)
+    }
+
     /// The high-order Taylor Jacobian and the order-2 form both enclose `Dφ(h, y)` over the
     /// hull of a small box after the impact (so they intersect entry by entry), and the Taylor
     /// form is the narrower one (its width follows the hull, not the a-priori box).
@@ -1494,20 +1517,8 @@ mod tests {
         let vg = ValidatedGait::new(&biped, &g.steps).unwrap();
         let imp = vg.first_impact().unwrap();
         let mut step = vg.step(0, &imp, Phase::Corrected);
-        let z = g.fixed_point;
-        let r = 1e-6;
-        let zi = z.map(|v| Interval::centered(v, r));
-        let kz = |i: usize| imp.k[i][0] * zi[0] + imp.k[i][1] * zi[1];
-        let hull = vec![imp.q[1], kz(0), kz(1), zi[0], zi[1], zi[0], zi[1]];
-        // the step the integrator would take: the largest 2^-k with an a-priori box
-        let (h, e) = (10..20)
-            .find_map(|k| {
-                let h = 0.5f64.powi(k);
-                flow::apriori(&step, &hull, h).unwrap().map(|e| (h, e))
-            })
-            .expect("an a-priori box");
+        let (hull, h, e, w) = first_step_boxes(&step, &imp, g.fixed_point, 1e-6);
         let m = IntervalField::jacobian(&step, &e).unwrap();
-        let w = flow::apriori_variational(&m, h).expect("a variational box");
         let order2 = flow::flow_jacobian(&step, &hull, &e, &m, &w, Interval::point(h)).unwrap();
         assert!(
             IntervalField::taylor_jacobian(&step, &hull, &e, &w, h).is_none(),
@@ -1544,19 +1555,7 @@ mod tests {
         let imp = vg.first_impact().unwrap();
         let mut step = vg.step(0, &imp, Phase::Corrected);
         step.taylor_jacobian = true;
-        let z = g.fixed_point;
-        let r = 5e-5;
-        let zi = z.map(|v| Interval::centered(v, r));
-        let kz = |i: usize, z: [Interval; 2]| imp.k[i][0] * z[0] + imp.k[i][1] * z[1];
-        let hull = vec![imp.q[1], kz(0, zi), kz(1, zi), zi[0], zi[1], zi[0], zi[1]];
-        let (h, e) = (10..20)
-            .find_map(|k| {
-                let h = 0.5f64.powi(k);
-                flow::apriori(&step, &hull, h).unwrap().map(|e| (h, e))
-            })
-            .expect("an a-priori box");
-        let m = IntervalField::jacobian(&step, &e).unwrap();
-        let w = flow::apriori_variational(&m, h).expect("a variational box");
+        let (hull, h, e, w) = first_step_boxes(&step, &imp, g.fixed_point, 5e-5);
         let tj = |step: &Step, x: &[Interval]| {
             IntervalField::taylor_jacobian(step, x, &e, &w, h)
                 .unwrap()

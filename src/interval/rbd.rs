@@ -191,6 +191,27 @@ impl<const N: usize> IReal for IDual<N> {
     }
 }
 
+/// `tanh`, `tanh'`, `tanh''` over `v` (for the second-order chain rules).
+fn tanh012(v: Interval) -> [Interval; 3] {
+    let t = v.tanh();
+    let d1 = Interval::ONE - t.sqr();
+    [t, d1, Interval::point(-2.0) * t * d1]
+}
+
+/// `atan` and its first two derivatives over `v`.
+fn atan012(v: Interval) -> [Interval; 3] {
+    let d1 = Interval::ONE / (Interval::ONE + v.sqr());
+    [v.atan(), d1, Interval::point(-2.0) * v * d1.sqr()]
+}
+
+/// `√` and its first two derivatives over `v` (an error where `v` reaches 0 or below).
+fn sqrt012(v: Interval) -> Result<[Interval; 3], IntervalError> {
+    let r = v.sqrt()?;
+    let d1 = Interval::ONE.checked_div(r * Interval::point(2.0))?;
+    let d2 = -(d1.checked_div(v * Interval::point(2.0))?);
+    Ok([r, d1, d2])
+}
+
 /// A hyper-dual number over intervals, `v + a ε₁ + b ε₂ + ab ε₁ε₂` (`ε₁² = ε₂² = 0`):
 /// seeded with directions `u` (in `a`) and `w` (in `b`) at a box, `ab` encloses the second
 /// directional derivative `D²f(y)[u, w]` for every `y` in the box (the chain rule of
@@ -281,19 +302,16 @@ impl IReal for IHyper {
         })
     }
     fn tanh(self) -> Self {
-        let t = self.v.tanh();
-        let d1 = Interval::ONE - t.sqr();
-        self.chain(t, d1, Interval::point(-2.0) * t * d1)
+        let [f0, f1, f2] = tanh012(self.v);
+        self.chain(f0, f1, f2)
     }
     fn atan(self) -> Self {
-        let d1 = Interval::ONE / (Interval::ONE + self.v.sqr());
-        self.chain(self.v.atan(), d1, Interval::point(-2.0) * self.v * d1.sqr())
+        let [f0, f1, f2] = atan012(self.v);
+        self.chain(f0, f1, f2)
     }
     fn sqrt(self) -> Result<Self, IntervalError> {
-        let r = self.v.sqrt()?;
-        let d1 = Interval::ONE.checked_div(r * Interval::point(2.0))?;
-        let d2 = -(d1.checked_div(self.v * Interval::point(2.0))?);
-        Ok(self.chain(r, d1, d2))
+        let [f0, f1, f2] = sqrt012(self.v)?;
+        Ok(self.chain(f0, f1, f2))
     }
     fn value(self) -> Interval {
         self.v
@@ -430,19 +448,16 @@ impl<const N: usize> IReal for IJet2<N> {
         Ok(IJet2 { v: q, d, h })
     }
     fn tanh(self) -> Self {
-        let t = self.v.tanh();
-        let d1 = Interval::ONE - t.sqr();
-        self.chain(t, d1, Interval::point(-2.0) * t * d1)
+        let [f0, f1, f2] = tanh012(self.v);
+        self.chain(f0, f1, f2)
     }
     fn atan(self) -> Self {
-        let d1 = Interval::ONE / (Interval::ONE + self.v.sqr());
-        self.chain(self.v.atan(), d1, Interval::point(-2.0) * self.v * d1.sqr())
+        let [f0, f1, f2] = atan012(self.v);
+        self.chain(f0, f1, f2)
     }
     fn sqrt(self) -> Result<Self, IntervalError> {
-        let r = self.v.sqrt()?;
-        let d1 = Interval::ONE.checked_div(r * Interval::point(2.0))?;
-        let d2 = -(d1.checked_div(self.v * Interval::point(2.0))?);
-        Ok(self.chain(r, d1, d2))
+        let [f0, f1, f2] = sqrt012(self.v)?;
+        Ok(self.chain(f0, f1, f2))
     }
     fn value(self) -> Interval {
         self.v
