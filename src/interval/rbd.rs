@@ -332,7 +332,9 @@ impl IReal for IHyper {
 /// do at a point and only the box's values are intervals). Its use: the centred Jacobian
 /// `Df(X) ⊆ Df(x̂) + Σₖ ∂ₖDf(X) (Xₖ − x̂ₖ)`, whose width is second order in `X − x̂` (the
 /// naive `Df(X)` is first order, with the dependency effect of every interval product).
-/// `h` is symmetric; only `k ≥ j` is computed, the rest mirrored.
+/// `h` is symmetric; only `k ≥ j` is computed, the rest mirrored. Its operations are
+/// `#[inline(never)]`: inlined into the whole rigid-body field and the tape they made the
+/// release build of the library 3.4× slower (54 s → 183 s; 70 s without inlining).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct IJet2<const N: usize> {
     pub v: Interval,
@@ -353,6 +355,7 @@ impl<const N: usize> IJet2<N> {
     }
 
     #[allow(clippy::needless_range_loop)] // the upper triangle, mirrored
+    #[inline(never)]
     fn sym(f: impl Fn(usize, usize) -> Interval) -> [[Interval; N]; N] {
         let mut h = [[Interval::ZERO; N]; N];
         for j in 0..N {
@@ -366,6 +369,7 @@ impl<const N: usize> IJet2<N> {
     }
 
     /// `f(self)` from `f(v), f'(v), f''(v)`.
+    #[inline(never)]
     fn chain(self, f0: Interval, f1: Interval, f2: Interval) -> Self {
         let f2d: [Interval; N] = std::array::from_fn(|j| f2 * self.d[j]);
         IJet2 {
@@ -378,6 +382,7 @@ impl<const N: usize> IJet2<N> {
 
 impl<const N: usize> Add for IJet2<N> {
     type Output = Self;
+    #[inline(never)]
     fn add(self, o: Self) -> Self {
         IJet2 {
             v: self.v + o.v,
@@ -389,6 +394,7 @@ impl<const N: usize> Add for IJet2<N> {
 
 impl<const N: usize> Sub for IJet2<N> {
     type Output = Self;
+    #[inline(never)]
     fn sub(self, o: Self) -> Self {
         IJet2 {
             v: self.v - o.v,
@@ -401,6 +407,7 @@ impl<const N: usize> Sub for IJet2<N> {
 impl<const N: usize> Mul for IJet2<N> {
     type Output = Self;
     #[allow(clippy::suspicious_arithmetic_impl)]
+    #[inline(never)]
     fn mul(self, o: Self) -> Self {
         IJet2 {
             v: self.v * o.v,
@@ -413,13 +420,16 @@ impl<const N: usize> Mul for IJet2<N> {
 }
 
 impl<const N: usize> IScalar for IJet2<N> {
+    #[inline(never)]
     fn cst(x: f64) -> Self {
         IJet2::from_interval(Interval::point(x))
     }
+    #[inline(never)]
     fn sin(self) -> Self {
         let (s, c) = (self.v.sin(), self.v.cos());
         self.chain(s, c, -s)
     }
+    #[inline(never)]
     fn cos(self) -> Self {
         let (s, c) = (self.v.sin(), self.v.cos());
         self.chain(c, -s, -c)
@@ -430,6 +440,7 @@ impl<const N: usize> IReal for IJet2<N> {
     /// From `x = q y`: `q_j = (x_j − q y_j)/y`,
     /// `q_jk = (x_jk − q_j y_k − q_k y_j − q y_jk)/y`.
     #[allow(clippy::needless_range_loop)] // partials of several operands by index
+    #[inline(never)]
     fn div(self, o: Self) -> Result<Self, IntervalError> {
         let q = self.v.checked_div(o.v)?;
         let mut d = [Interval::ZERO; N];
@@ -447,21 +458,26 @@ impl<const N: usize> IReal for IJet2<N> {
         }
         Ok(IJet2 { v: q, d, h })
     }
+    #[inline(never)]
     fn tanh(self) -> Self {
         let [f0, f1, f2] = tanh012(self.v);
         self.chain(f0, f1, f2)
     }
+    #[inline(never)]
     fn atan(self) -> Self {
         let [f0, f1, f2] = atan012(self.v);
         self.chain(f0, f1, f2)
     }
+    #[inline(never)]
     fn sqrt(self) -> Result<Self, IntervalError> {
         let [f0, f1, f2] = sqrt012(self.v)?;
         Ok(self.chain(f0, f1, f2))
     }
+    #[inline(never)]
     fn value(self) -> Interval {
         self.v
     }
+    #[inline(never)]
     fn from_interval(x: Interval) -> Self {
         IJet2 {
             v: x,
