@@ -1170,25 +1170,20 @@ impl RationalMap {
         let mut res = [Interval::ZERO; 2];
         let mut at_c = [Interval::ZERO; 2];
         for c in 0..2 {
-            let mut lin = Interval::ZERO;
-            let mut rest = Interval::ZERO;
-            let mut p0 = Interval::ZERO;
+            let (mut p0, mut grad, mut rest) =
+                (Interval::ZERO, [Interval::ZERO; 2], Interval::ZERO);
             for (a, e) in &shifted[c] {
                 let ai = enclose(a);
                 match e {
                     [0, 0] => p0 = ai,
-                    [1, 0] | [0, 1] => {
-                        let k = usize::from(e[1] == 1);
-                        lin += (Interval::point(b.c[c][k]) - ai) * dz[k];
-                    }
+                    [1, 0] => grad[0] = ai,
+                    [0, 1] => grad[1] = ai,
                     _ => rest += ai * dz[0].powi(e[0] as i32)? * dz[1].powi(e[1] as i32)?,
                 }
             }
-            for (k, d) in dz.iter().enumerate() {
-                if !shifted[c].iter().any(|(_, e)| e[k] == 1 && e[1 - k] == 0) {
-                    lin += Interval::point(b.c[c][k]) * *d;
-                }
-            }
+            let lin = (0..2).fold(Interval::ZERO, |acc, k| {
+                acc + (Interval::point(b.c[c][k]) - grad[k]) * dz[k]
+            });
             at_c[c] = Interval::point(b.center[c]) - p0 + b.err[c];
             res[c] = at_c[c] + lin - rest;
         }
