@@ -39,6 +39,8 @@ pub mod linalg;
 pub mod rbd;
 pub mod tape;
 pub mod taylor;
+pub mod tm;
+pub mod tm_flow;
 
 use std::fmt;
 use std::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};
