@@ -367,7 +367,11 @@ impl LohnerSet {
 
     /// `Q` from the QR factorisation of `mid(AB)` (columns sorted by `‖·‖·rad(r_j)`), and
     /// `r' = (Q⁻¹ A B) r + Q⁻¹ err` with `Q⁻¹` enclosed by the verified inverse.
-    fn wrap_qr(ab: &IMatrix, r: &[Interval], err: &[Interval]) -> Option<(DMatrix<f64>, IVec)> {
+    pub(crate) fn wrap_qr(
+        ab: &IMatrix,
+        r: &[Interval],
+        err: &[Interval],
+    ) -> Option<(DMatrix<f64>, IVec)> {
         let n = r.len();
         let m = ab.mid();
         if !m.iter().all(|x| x.is_finite()) {
@@ -606,8 +610,18 @@ pub fn integrate<F: IntervalField>(
     t_end: f64,
     opts: &FlowOptions,
 ) -> Result<(LohnerSet, IMatrix, Interval), FlowError> {
-    let mut set = LohnerSet::from_box(z);
-    let mut jac = IMatrix::identity(z.len());
+    integrate_set(field, LohnerSet::from_box(z), t_end, opts)
+}
+
+/// [`integrate`] from a given set (the Jacobian is that of the flow, from the identity).
+pub fn integrate_set<F: IntervalField>(
+    field: &F,
+    set: LohnerSet,
+    t_end: f64,
+    opts: &FlowOptions,
+) -> Result<(LohnerSet, IMatrix, Interval), FlowError> {
+    let mut jac = IMatrix::identity(set.dim());
+    let mut set = set;
     let mut t = Interval::ZERO;
     let mut h = opts.h_init.min(opts.h_max);
     let mut steps = 0;
