@@ -37,6 +37,8 @@ use super::rbd::{
     point_jacobian, point_position, rnea_from,
 };
 use super::tape::{Tape, record};
+use super::tm::Tm;
+use super::tm_flow::{TmField, TmSet, tm_integrate};
 use super::{Interval, IntervalError};
 use crate::biped::Biped;
 use crate::biped::constraints::{CORRECTION_SPAN, DEGREE, NA, StepConstraints};
@@ -542,6 +544,16 @@ impl Step<'_> {
 /// The end of phase A: `σ − 1 = 0`.
 struct SigmaEvent<'a>(&'a Step<'a>);
 
+impl<const K: usize> TmField<K> for Step<'_> {
+    /// The tape run on Taylor models, after the stall check on their ranges (the division by
+    /// `θ̇` of the θ-parametrised field).
+    fn taylor_models(&self, x: &[Tm<K>], order: usize) -> R<Vec<Vec<Tm<K>>>> {
+        let ranges: IVec = x.iter().map(|t| t.bound()).collect();
+        Self::check_stall(&ranges)?;
+        self.tape()?.solution_coefficients_of(x, order)
+    }
+}
+
 impl EventFunction for SigmaEvent<'_> {
     fn eval(&self, x: &[Interval]) -> R<Interval> {
         let dc = self.0.span() * Interval::point(CORRECTION_SPAN);
@@ -950,6 +962,59 @@ impl<'a> ValidatedGait<'a> {
         impact_map(self.biped, &q, &surface_velocity_basis(&cv))
     }
 
+    /// The stride's initial set over the box `z` (after the first impact: `(θ⁺, K z, z, z)`,
+    /// linear in `z`) as degree-`K` Taylor models in `ζ`, `z = mid z + rad z · ζ`.
+    pub fn initial_models<const K: usize>(&self, z: [Interval; 2]) -> R<Vec<Tm<K>>> {
+        let imp = self.first_impact()?;
+        check_impact(&imp, &z)?;
+        let v = [Tm::<K>::var(z[0], 0), Tm::<K>::var(z[1], 1)];
+        let mut x = vec![Tm::constant(imp.q[1])];
+        for r in 0..2 {
+            x.push(v[0].scale_by(imp.k[r][0]) + v[1].scale_by(imp.k[r][1]));
+        }
+        x.extend([v[0], v[1], v[0], v[1]]);
+        Ok(x)
+    }
+
+    /// Phase A of the first step (the corrected field, no event) over the θ-length `length`
+    /// from the initial set of the box `z`, with the degree-`K` Taylor-model set
+    /// (`proofs/validated-numerics.md` §10): a partial path of the stride enclosure, for
+    /// measuring how the set representation scales with the box. Returns the set and the
+    /// number of steps.
+    pub fn first_phase_models<const K: usize>(
+        &self,
+        z: [Interval; 2],
+        length: f64,
+        opts: &FlowOptions,
+    ) -> Result<(TmSet<K>, usize), FlowError> {
+        let x = self.initial_models::<K>(z)?;
+        let imp = self.first_impact()?;
+        let a = self.step(0, &imp, Phase::Corrected);
+        let (set, _, steps) = tm_integrate(&a, TmSet::from_models(&x), length, opts)?;
+        Ok((set, steps))
+    }
+
+    /// The same path with the affine Lohner set (`flow::integrate_set`), for comparison with
+    /// [`ValidatedGait::first_phase_models`].
+    pub fn first_phase_affine(
+        &self,
+        z: [Interval; 2],
+        length: f64,
+        opts: &FlowOptions,
+    ) -> Result<LohnerSet, FlowError> {
+        let x = self.initial_models::<1>(z)?;
+        let imp = self.first_impact()?;
+        let a = self.step(0, &imp, Phase::Corrected);
+        let set = TmSet::from_models(&x);
+        // the degree-1 models as x̂ + C ζ + err (ζ ∈ [−1, 1]²)
+        let center: Vec<f64> = set.p.iter().map(|t| t.c[0].mid()).collect();
+        let c = DMatrix::from_fn(DIM, 2, |i, j| set.p[i].c[1 + j].mid());
+        let r0 = vec![Interval::new(-1.0, 1.0); 2];
+        let (set, _, _) =
+            flow::integrate_set(&a, LohnerSet::affine(center, c, r0, set.r), length, opts)?;
+        Ok(set)
+    }
+
     /// Enclose `ρ_p` over the box `z`.
     pub fn stride(&self, z: [Interval; 2], opts: &FlowOptions) -> Result<StrideBox, StrideFailure> {
         let model = |e: IntervalError| StrideFailure::Model(e.to_string());
@@ -1320,6 +1385,54 @@ mod tests {
     /// The interval impact (two verified 15×15 solves, relabelling by interval duals) and the
     /// interval zero-dynamics field contain the float model's values at the gaits' fixed points
     /// (up to the float code's own rounding, 1e-9 relative), and are narrow there.
+    /// The first correction phase over a box of 10⁻³ on degree-3 Taylor models and on the
+    /// affine set: both enclose the same states, so at every sampled point of the box their
+    /// enclosures meet in all seven coordinates; the models' is narrower in (q̇1, q̇2).
+    #[test]
+    fn the_taylor_model_phase_agrees_with_the_affine_set_and_is_narrower() {
+        let biped = Biped::builtin();
+        let (_, gaits) = GaitFile::builtin().gaits(&biped).unwrap();
+        let g = &gaits[0];
+        let vg = ValidatedGait::new(&biped, &g.steps).unwrap();
+        let z = [
+            Interval::centered(g.fixed_point[0], 1e-3),
+            Interval::centered(g.fixed_point[1], 1e-3),
+        ];
+        let opts = FlowOptions {
+            h_init: 1.0 / 256.0,
+            h_max: 1.0 / 256.0,
+            centre_tol: 1e-10,
+            ..FlowOptions::default()
+        };
+        let len = 1.0 / 128.0;
+        let (tm, _) = vg.first_phase_models::<3>(z, len, &opts).unwrap();
+        let affine = vg.first_phase_affine(z, len, &opts).unwrap();
+        let err = IMatrix::from_f64(&affine.basis).mul_vec(&affine.r);
+        let mut tm_w: f64 = 0.0;
+        for a in [-1.0, 0.0, 1.0] {
+            for b in [-1.0, 0.3, 1.0] {
+                let e = tm.at([a, b]);
+                for i in 0..DIM {
+                    let c = (0..2).fold(Interval::point(affine.center[i]), |acc, j| {
+                        acc + Interval::point(affine.c[(i, j)]) * Interval::point([a, b][j])
+                    });
+                    let v = c + err[i];
+                    assert!(
+                        e[i].intersect(v).is_some(),
+                        "x{i} at ζ = ({a}, {b}): {:?} vs {v:?}",
+                        e[i]
+                    );
+                }
+                tm_w = tm_w.max(e[1].width()).max(e[2].width());
+            }
+        }
+        let affine_w = err[1].width().max(err[2].width());
+        assert!(
+            tm_w < 0.5 * affine_w,
+            "models {tm_w:e}, affine {affine_w:e}"
+        );
+    }
+
     #[test]
     fn impact_and_field_contain_the_float_closed_loop() {
         let biped = Biped::builtin();
