@@ -260,31 +260,42 @@ impl<const K: usize> Neg for Tm<K> {
 
 impl<const K: usize> Mul for Tm<K> {
     type Output = Self;
-    /// `(P + R)(Q + S) ⊆ PQ|_{≤K} + B(PQ|_{>K}) + B(P) S + B(Q) R + R S`.
+    /// `(P + R)(Q + S) ⊆ PQ|_{≤K} + H + B(P) S + B(Q) R + R S`, where the products of
+    /// degree `> K` are bounded by magnitude, `|H| ≤ Σ_α |c_α| Σ_{|β| > K − |α|} |d_β|`
+    /// (`|ζ^γ| ≤ 1` on the box): the inner sums are suffix sums over `Q`'s degree blocks, so the
+    /// bound costs `O(terms)` instead of a product per pair.
     fn mul(self, o: Self) -> Self {
         let n = terms(K);
         let mut c = [Interval::ZERO; TM_TERMS];
-        let mut high = Interval::ZERO;
         for a in 0..n {
             if self.c[a] == Interval::ZERO {
                 continue;
             }
             let (i1, j1) = EXPONENTS[a];
-            for b in 0..n {
-                if o.c[b] == Interval::ZERO {
-                    continue;
-                }
-                let (i2, j2) = EXPONENTS[b];
-                let p = self.c[a] * o.c[b];
-                let (i, j) = (i1 + i2, j1 + j2);
-                if i + j <= K {
-                    c[index(i, j)] += p;
-                } else {
-                    high += p * monomial_range(i, j);
+            // the graded order: the monomials of degree ≤ K − |α| are the first terms(K − |α|)
+            for b in 0..terms(K - i1 - j1) {
+                if o.c[b] != Interval::ZERO {
+                    let (i2, j2) = EXPONENTS[b];
+                    c[index(i1 + i2, j1 + j2)] += self.c[a] * o.c[b];
                 }
             }
         }
-        let mut rem = high;
+        // tail[d] ≥ Σ_{|β| ≥ d} |d_β| (upward: the upper end of an interval sum of points)
+        let mut tail = [0.0f64; TM_MAX_DEGREE + 2];
+        for d in (1..=K).rev() {
+            let block = (terms(d - 1)..terms(d))
+                .fold(Interval::ZERO, |acc, b| acc + Interval::point(o.c[b].mag()));
+            tail[d] = (Interval::point(tail[d + 1]) + block).hi();
+        }
+        let mut high = Interval::ZERO;
+        for a in terms(0)..n {
+            let (i1, j1) = EXPONENTS[a];
+            let t = tail[K + 1 - i1 - j1];
+            if t != 0.0 && self.c[a] != Interval::ZERO {
+                high += Interval::point(self.c[a].mag()) * Interval::point(t);
+            }
+        }
+        let mut rem = Interval::new(-high.hi(), high.hi());
         if o.rem != Interval::ZERO {
             rem += self.poly_bound() * o.rem;
         }
