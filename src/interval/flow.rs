@@ -546,6 +546,25 @@ pub(crate) fn flow_jacobian<F: IntervalField>(
     Ok(id.add(&m_hull.scale(tau)).add(&vdd.scale(tau.sqr() * 0.5)))
 }
 
+/// `J ∋ Dφ(h, y)` for every `y ∈ hull`, given `e ⊇ φ([0, h], hull)`: the Taylor Jacobian of
+/// §4b/§4c when the field has one, else [`flow_jacobian`]; `None` when the variational
+/// equation has no a-priori enclosure at this `h`.
+pub(crate) fn step_jacobian<F: IntervalField>(
+    field: &F,
+    hull: &[Interval],
+    e: &[Interval],
+    h: f64,
+) -> R<Option<IMatrix>> {
+    let m = field.jacobian(e)?;
+    let Some(w) = apriori_variational(&m, h) else {
+        return Ok(None);
+    };
+    if let Some(j) = field.taylor_jacobian(hull, e, &w, h) {
+        return j.map(Some);
+    }
+    flow_jacobian(field, hull, e, &m, &w, Interval::point(h)).map(Some)
+}
+
 /// One step of size `h`: the new set, the Jacobian enclosure `J ∋ Dφ(h, y)` (y ∈ hull X) and
 /// the a-priori box `E ⊇ φ([0, h], hull X)`, or `None` if no a-priori enclosure exists at this
 /// `h`.
@@ -580,16 +599,7 @@ fn lohner_step<F: IntervalField>(
     // (pure functions, so the result does not depend on the schedule)
     let (centre, jac) = rayon::join(
         || taylor_point_rem(field, &xc, hi, &ec),
-        || -> R<Option<IMatrix>> {
-            let m = field.jacobian(&e)?;
-            let Some(w) = apriori_variational(&m, h) else {
-                return Ok(None);
-            };
-            if let Some(j) = field.taylor_jacobian(&hull, &e, &w, h) {
-                return j.map(Some);
-            }
-            flow_jacobian(field, &hull, &e, &m, &w, hi).map(Some)
-        },
+        || step_jacobian(field, &hull, &e, h),
     );
     let (y, rem) = centre?;
     if rem > tol {

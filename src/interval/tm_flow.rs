@@ -11,9 +11,7 @@
 //! hull (the same Jacobian enclosure as the affine step); every interval width (the models'
 //! remainders, their coefficients' widths, the Lagrange term) moves into `B r`.
 
-use super::flow::{
-    FlowError, FlowOptions, IntervalField, LohnerSet, apriori, apriori_variational, flow_jacobian,
-};
+use super::flow::{FlowError, FlowOptions, IntervalField, LohnerSet, apriori, step_jacobian};
 use super::linalg::{IMatrix, IVec, vadd};
 use super::tm::Tm;
 use super::{Interval, IntervalError};
@@ -135,16 +133,7 @@ pub fn tm_step<const K: usize, F: TmField<K>>(
             }
             Ok(Some(y))
         },
-        || -> R<Option<IMatrix>> {
-            let m = field.jacobian(&e)?;
-            let Some(w) = apriori_variational(&m, h) else {
-                return Ok(None);
-            };
-            if let Some(j) = field.taylor_jacobian(&hull, &e, &w, h) {
-                return j.map(Some);
-            }
-            flow_jacobian(field, &hull, &e, &m, &w, hi).map(Some)
-        },
+        || step_jacobian(field, &hull, &e, h),
     );
     let (Some(y), Some(j)) = (poly?, jac?) else {
         return Ok(None);
