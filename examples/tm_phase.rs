@@ -1,8 +1,9 @@
 //! The first step's phase A of a built-in gait over a box, with the Taylor-model set of
 //! degree K against the affine Lohner set (proofs/validated-numerics.md §10):
-//! `cargo run --release --example tm_phase -- <gait 0|1|2> <radius> <length> [K 1..8] [h_max] [tol] [skip_affine 0|1] [taylor_jacobian 0|1] [centred_orders]`
+//! `cargo run --release --example tm_phase -- <gait 0|1|2> <radius> <length> [K 1..8] [h_max] [tol] [skip_affine 0|1] [taylor_jacobian 0|1] [centred_orders] [model_orders]`
 //! (the last two as in `validated_stride`, default `1 3`: they set the Jacobian of both sets'
-//! error parts)
+//! error parts; model_orders: the time orders computed on the models, the rest as intervals over
+//! the hull, 0 = all)
 //! prints, for each set, the steps, the run time and the widest pointwise enclosure of
 //! (q̇1, q̇2) after `length` radians of θ (the width that a residual bound pays for).
 use safeswitch::biped::{Biped, GaitFile};
@@ -23,9 +24,15 @@ fn widest<const K: usize>(set: &TmSet<K>) -> f64 {
     w
 }
 
-fn run<const K: usize>(vg: &ValidatedGait, z: [Interval; 2], len: f64, opts: &FlowOptions) {
+fn run<const K: usize>(
+    vg: &ValidatedGait,
+    z: [Interval; 2],
+    len: f64,
+    opts: &FlowOptions,
+    mo: usize,
+) {
     let t = Instant::now();
-    match vg.first_phase_models::<K>(z, len, opts) {
+    match vg.first_phase_models::<K>(z, len, opts, mo) {
         Ok((set, steps)) => println!(
             "Taylor models K = {K}: {steps} steps, {:.1} s, widest pointwise (q̇1, q̇2) width {:.3e}, error-part radii {:.2e} {:.2e}",
             t.elapsed().as_secs_f64(),
@@ -59,14 +66,23 @@ fn main() {
     vg.centred_orders = arg(9, 3.0) as usize;
     let zs = g.fixed_point;
     let z = [Interval::centered(zs[0], r), Interval::centered(zs[1], r)];
-    println!("{} z* ± {r:e}, phase A of step 1 over {len} rad", g.name);
+    let mo = arg(10, 0.0) as usize;
+    println!(
+        "{} z* ± {r:e}, phase A of step 1 over {len} rad (time orders on models: {})",
+        g.name,
+        if mo == 0 {
+            "all".to_string()
+        } else {
+            mo.to_string()
+        }
+    );
     match k {
-        1 => run::<1>(&vg, z, len, &opts),
-        2 => run::<2>(&vg, z, len, &opts),
-        3 => run::<3>(&vg, z, len, &opts),
-        4 => run::<4>(&vg, z, len, &opts),
-        5 => run::<5>(&vg, z, len, &opts),
-        6 => run::<6>(&vg, z, len, &opts),
+        1 => run::<1>(&vg, z, len, &opts, mo),
+        2 => run::<2>(&vg, z, len, &opts, mo),
+        3 => run::<3>(&vg, z, len, &opts, mo),
+        4 => run::<4>(&vg, z, len, &opts, mo),
+        5 => run::<5>(&vg, z, len, &opts, mo),
+        6 => run::<6>(&vg, z, len, &opts, mo),
         _ => panic!("K in 1..=6"),
     }
     if arg(7, 0.0) == 0.0 {

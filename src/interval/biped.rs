@@ -979,18 +979,20 @@ impl<'a> ValidatedGait<'a> {
     /// Phase A of the first step (the corrected field, no event) over the θ-length `length`
     /// from the initial set of the box `z`, with the degree-`K` Taylor-model set
     /// (`proofs/validated-numerics.md` §10): a partial path of the stride enclosure, for
-    /// measuring how the set representation scales with the box. Returns the set and the
+    /// measuring how the set representation scales with the box (`model_orders`: the time
+    /// orders computed on the models, `tm_flow::tm_step`; 0: all). Returns the set and the
     /// number of steps.
     pub fn first_phase_models<const K: usize>(
         &self,
         z: [Interval; 2],
         length: f64,
         opts: &FlowOptions,
+        model_orders: usize,
     ) -> Result<(TmSet<K>, usize), FlowError> {
         let x = self.initial_models::<K>(z)?;
         let imp = self.first_impact()?;
         let a = self.step(0, &imp, Phase::Corrected);
-        let (set, _, steps) = tm_integrate(&a, TmSet::from_models(&x), length, opts)?;
+        let (set, _, steps) = tm_integrate(&a, TmSet::from_models(&x), length, opts, model_orders)?;
         Ok((set, steps))
     }
 
@@ -1405,7 +1407,7 @@ mod tests {
             ..FlowOptions::default()
         };
         let len = 1.0 / 128.0;
-        let (tm, _) = vg.first_phase_models::<3>(z, len, &opts).unwrap();
+        let (tm, _) = vg.first_phase_models::<3>(z, len, &opts, 0).unwrap();
         let affine = vg.first_phase_affine(z, len, &opts).unwrap();
         let err = IMatrix::from_f64(&affine.basis).mul_vec(&affine.r);
         let mut tm_w: f64 = 0.0;

@@ -88,13 +88,18 @@ pub trait TmField<const K: usize>: IntervalField {
 }
 
 /// One step of size `h`: the new set, `J ∋ Dφ(h, y)` over the hull, the a-priori box; `None`
-/// when there is no a-priori box or the Lagrange term is wider than `tol`.
+/// when there is no a-priori box or the Lagrange term is wider than `tol`. The time
+/// coefficients of orders `< model_orders` are computed on the models, the higher ones (up to
+/// the field's order) as intervals over the hull `X` (they enclose `x_k(y)` for every `y ∈ X`,
+/// so for every `P(ζ)`; their width goes into the error part): fewer model orders cost less,
+/// since the tape's work is quadratic in the order. `0` (or at least the field's order): all.
 #[allow(clippy::type_complexity)]
 pub fn tm_step<const K: usize, F: TmField<K>>(
     field: &F,
     set: &TmSet<K>,
     h: f64,
     tol: f64,
+    model_orders: usize,
 ) -> R<Option<(TmSet<K>, IMatrix, IVec)>> {
     let order = field.taylor_order();
     if order < 2 {
@@ -102,6 +107,11 @@ pub fn tm_step<const K: usize, F: TmField<K>>(
             "a Taylor-model step needs the field's Taylor coefficients".into(),
         ));
     }
+    let km = if model_orders == 0 {
+        order
+    } else {
+        model_orders.clamp(1, order)
+    };
     let hull = set.hull();
     let Some(e) = apriori(field, &hull, h)? else {
         return Ok(None);
@@ -109,14 +119,22 @@ pub fn tm_step<const K: usize, F: TmField<K>>(
     let hi = Interval::point(h);
     let (poly, jac) = rayon::join(
         || -> R<Option<Vec<Tm<K>>>> {
-            let (cx, ce) = rayon::join(
-                || field.taylor_models(&set.p, order - 1),
-                || field.taylor(&e, order),
+            let (cx, (ce, ci)) = rayon::join(
+                || field.taylor_models(&set.p, km - 1),
+                || {
+                    let over_hull = (km < order).then(|| field.taylor(&hull, order - 1));
+                    (field.taylor(&e, order), over_hull.flatten())
+                },
             );
-            let ce = ce.ok_or_else(|| {
-                IntervalError::Dimension("the field has no Taylor coefficients".into())
-            })?;
+            let missing =
+                || IntervalError::Dimension("the field has no Taylor coefficients".into());
+            let ce = ce.ok_or_else(missing)?;
             let (cx, ce) = (cx?, ce?);
+            let ci = match ci {
+                Some(c) => c?,
+                None if km < order => return Err(missing()),
+                None => Vec::new(),
+            };
             let lagrange: IVec = ce[order]
                 .iter()
                 .map(|&c| c * hi.powi(order as i32).unwrap_or(Interval::ENTIRE))
@@ -127,8 +145,13 @@ pub fn tm_step<const K: usize, F: TmField<K>>(
             }
             let mut y: Vec<Tm<K>> = lagrange.iter().map(|&l| Tm::constant(l)).collect();
             for k in (0..order).rev() {
-                for (yi, ck) in y.iter_mut().zip(&cx[k]) {
-                    *yi = yi.scale_by(hi) + *ck;
+                for (i, yi) in y.iter_mut().enumerate() {
+                    let ck = if k < km {
+                        cx[k][i]
+                    } else {
+                        Tm::constant(ci[k][i])
+                    };
+                    *yi = yi.scale_by(hi) + ck;
                 }
             }
             Ok(Some(y))
@@ -153,7 +176,7 @@ pub fn tm_step<const K: usize, F: TmField<K>>(
     Ok(Some((TmSet { p, basis, r }, j, e)))
 }
 
-/// The flow of a set over `[0, t_end]` (no events): the set, the time reached (an interval:
+/// The flow of a set over `[0, t_end]` (no events; `model_orders` as in [`tm_step`]): the set, the time reached (an interval:
 /// a point when `h_max` and `t_end` are dyadic, as in [`super::flow::integrate`]), the number
 /// of steps.
 pub fn tm_integrate<const K: usize, F: TmField<K>>(
@@ -161,6 +184,7 @@ pub fn tm_integrate<const K: usize, F: TmField<K>>(
     set: TmSet<K>,
     t_end: f64,
     opts: &FlowOptions,
+    model_orders: usize,
 ) -> Result<(TmSet<K>, Interval, usize), FlowError> {
     let mut set = set;
     let mut t = Interval::ZERO;
@@ -171,7 +195,7 @@ pub fn tm_integrate<const K: usize, F: TmField<K>>(
             return Err(FlowError::TooManySteps { t: t.mid(), steps });
         }
         let hh = h.min(t_end - t.mid());
-        match tm_step(field, &set, hh, opts.centre_tol)? {
+        match tm_step(field, &set, hh, opts.centre_tol, model_orders)? {
             Some((s, _, _)) => {
                 set = s;
                 steps += 1;
@@ -266,8 +290,12 @@ mod tests {
     }
 
     fn tm_twist<const K: usize>(z: [Interval; 2], t: f64) -> TmSet<K> {
+        tm_twist_orders(z, t, 0)
+    }
+
+    fn tm_twist_orders<const K: usize>(z: [Interval; 2], t: f64, mo: usize) -> TmSet<K> {
         let p = [Tm::var(z[0], 0), Tm::var(z[1], 1)];
-        tm_integrate(&Twist::new(), TmSet::from_models(&p), t, &opts())
+        tm_integrate(&Twist::new(), TmSet::from_models(&p), t, &opts(), mo)
             .unwrap()
             .0
     }
@@ -352,7 +380,7 @@ mod tests {
             t.rem = Interval::new(-d, d);
         }
         let t = 0.5;
-        let set = tm_integrate(&Twist::new(), TmSet::from_models(&p), t, &opts())
+        let set = tm_integrate(&Twist::new(), TmSet::from_models(&p), t, &opts(), 0)
             .unwrap()
             .0;
         for zeta in [[0.0, 0.0], [1.0, -1.0], [-0.4, 0.6]] {
@@ -370,15 +398,17 @@ mod tests {
 
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(12))]
-        /// Random boxes and times: the exact images of random points lie in the enclosure.
+        /// Random boxes, times and numbers of time orders on the models (0: all; the rest
+        /// over the hull in intervals): the exact images of random points lie in the enclosure.
         #[test]
         fn random_boxes_contain_the_exact_flow(
             c0 in -1.0f64..1.0, c1 in -1.0f64..1.0, r in 1e-4f64..0.1, steps in 8u32..80,
+            mo in prop_oneof![Just(0usize), 4usize..11],
             zs in proptest::collection::vec((-1.0f64..1.0, -1.0f64..1.0), 8),
         ) {
             let z = boxed([c0, c1], r);
             let t = f64::from(steps) / 64.0;
-            let set = tm_twist::<4>(z, t);
+            let set = tm_twist_orders::<4>(z, t, mo);
             for &(a, b) in &zs {
                 let e = set.at([a, b]);
                 let x = twist_exact(point_of(&z, [a, b]), t);
