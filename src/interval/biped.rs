@@ -37,7 +37,7 @@ use super::rbd::{
     point_jacobian, point_position, rnea_from,
 };
 use super::tape::{Tape, record};
-use super::tm::Tm;
+use super::tm::{Tm, index};
 use super::tm_flow::{TmField, TmSet, tm_integrate};
 use super::{Interval, IntervalError};
 use crate::biped::Biped;
@@ -965,8 +965,12 @@ impl<'a> ValidatedGait<'a> {
     /// The stride's initial set over the box `z` (after the first impact: `(θ⁺, K z, z, z)`,
     /// linear in `z`) as degree-`K` Taylor models in `ζ`, `z = mid z + rad z · ζ`.
     pub fn initial_models<const K: usize>(&self, z: [Interval; 2]) -> R<Vec<Tm<K>>> {
-        let imp = self.first_impact()?;
-        check_impact(&imp, &z)?;
+        Self::initial_models_of(&self.first_impact()?, z)
+    }
+
+    /// [`ValidatedGait::initial_models`] for a computed first impact.
+    fn initial_models_of<const K: usize>(imp: &ImpactMap, z: [Interval; 2]) -> R<Vec<Tm<K>>> {
+        check_impact(imp, &z)?;
         let v = [Tm::<K>::var(z[0], 0), Tm::<K>::var(z[1], 1)];
         let mut x = vec![Tm::constant(imp.q[1])];
         for r in 0..2 {
@@ -989,8 +993,8 @@ impl<'a> ValidatedGait<'a> {
         opts: &FlowOptions,
         model_orders: usize,
     ) -> Result<(TmSet<K>, usize), FlowError> {
-        let x = self.initial_models::<K>(z)?;
         let imp = self.first_impact()?;
+        let x = Self::initial_models_of::<K>(&imp, z)?;
         let a = self.step(0, &imp, Phase::Corrected);
         let (set, _, steps) = tm_integrate(&a, TmSet::from_models(&x), length, opts, model_orders)?;
         Ok((set, steps))
@@ -1004,13 +1008,14 @@ impl<'a> ValidatedGait<'a> {
         length: f64,
         opts: &FlowOptions,
     ) -> Result<LohnerSet, FlowError> {
-        let x = self.initial_models::<1>(z)?;
         let imp = self.first_impact()?;
+        let x = Self::initial_models_of::<1>(&imp, z)?;
         let a = self.step(0, &imp, Phase::Corrected);
         let set = TmSet::from_models(&x);
         // the degree-1 models as x̂ + C ζ + err (ζ ∈ [−1, 1]²)
         let center: Vec<f64> = set.p.iter().map(|t| t.c[0].mid()).collect();
-        let c = DMatrix::from_fn(DIM, 2, |i, j| set.p[i].c[1 + j].mid());
+        let lin = [index(1, 0), index(0, 1)];
+        let c = DMatrix::from_fn(DIM, 2, |i, j| set.p[i].c[lin[j]].mid());
         let r0 = vec![Interval::new(-1.0, 1.0); 2];
         let (set, _, _) =
             flow::integrate_set(&a, LohnerSet::affine(center, c, r0, set.r), length, opts)?;
@@ -1384,9 +1389,6 @@ mod tests {
         );
     }
 
-    /// The interval impact (two verified 15×15 solves, relabelling by interval duals) and the
-    /// interval zero-dynamics field contain the float model's values at the gaits' fixed points
-    /// (up to the float code's own rounding, 1e-9 relative), and are narrow there.
     /// The first correction phase over a box of 10⁻³ on degree-3 Taylor models and on the
     /// affine set: both enclose the same states, so at every sampled point of the box their
     /// enclosures meet in all seven coordinates; the models' is narrower in (q̇1, q̇2).
@@ -1435,6 +1437,9 @@ mod tests {
         );
     }
 
+    /// The interval impact (two verified 15×15 solves, relabelling by interval duals) and the
+    /// interval zero-dynamics field contain the float model's values at the gaits' fixed points
+    /// (up to the float code's own rounding, 1e-9 relative), and are narrow there.
     #[test]
     fn impact_and_field_contain_the_float_closed_loop() {
         let biped = Biped::builtin();
