@@ -660,7 +660,7 @@ pub fn integrate_set<F: IntervalField>(
 }
 
 /// Halve a rejected step size, failing below `h_min`.
-fn halve(h: &mut f64, t: Interval, opts: &FlowOptions) -> Result<(), FlowError> {
+pub(crate) fn halve(h: &mut f64, t: Interval, opts: &FlowOptions) -> Result<(), FlowError> {
     *h *= 0.5;
     if *h < opts.h_min {
         return Err(FlowError::StepTooSmall {

@@ -131,7 +131,10 @@ impl<const K: usize> Tm<K> {
         for m in 0..terms(K) {
             if self.c[m] != Interval::ZERO {
                 let (i, j) = EXPONENTS[m];
-                v += self.c[m] * pow(z0, i) * pow(z1, j);
+                // non-negative powers of points: `powi` cannot fail
+                let zi = z0.powi(i as i32).unwrap_or(Interval::ENTIRE);
+                let zj = z1.powi(j as i32).unwrap_or(Interval::ENTIRE);
+                v += self.c[m] * zi * zj;
             }
         }
         v
@@ -221,10 +224,6 @@ impl<const K: usize> Tm<K> {
         }
         self.compose(|s| ITaylor::cst(1.0).div(s))
     }
-}
-
-fn pow(x: Interval, n: usize) -> Interval {
-    (0..n).fold(Interval::ONE, |a, _| a * x)
 }
 
 impl<const K: usize> Add for Tm<K> {

@@ -11,7 +11,9 @@
 //! hull (the same Jacobian enclosure as the affine step); every interval width (the models'
 //! remainders, their coefficients' widths, the Lagrange term) moves into `B r`.
 
-use super::flow::{FlowError, FlowOptions, IntervalField, LohnerSet, apriori, step_jacobian};
+use super::flow::{
+    FlowError, FlowOptions, IntervalField, LohnerSet, apriori, halve, step_jacobian,
+};
 use super::linalg::{IMatrix, IVec, vadd};
 use super::tm::Tm;
 use super::{Interval, IntervalError};
@@ -135,10 +137,8 @@ pub fn tm_step<const K: usize, F: TmField<K>>(
                 None if km < order => return Err(missing()),
                 None => Vec::new(),
             };
-            let lagrange: IVec = ce[order]
-                .iter()
-                .map(|&c| c * hi.powi(order as i32).unwrap_or(Interval::ENTIRE))
-                .collect();
+            let h_order = hi.powi(order as i32)?;
+            let lagrange: IVec = ce[order].iter().map(|&c| c * h_order).collect();
             // (a NaN width, of an unbounded term, also rejects)
             if !lagrange.iter().all(|l| l.width() <= tol) {
                 return Ok(None);
@@ -205,15 +205,7 @@ pub fn tm_integrate<const K: usize, F: TmField<K>>(
                     break;
                 }
             }
-            None => {
-                h *= 0.5;
-                if h < opts.h_min {
-                    return Err(FlowError::StepTooSmall {
-                        t: t.mid(),
-                        h_min: opts.h_min,
-                    });
-                }
-            }
+            None => halve(&mut h, t, opts)?,
         }
     }
     Ok((set, t, steps))
