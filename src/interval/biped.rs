@@ -33,10 +33,10 @@ use super::flow::{
 };
 use super::linalg::{self, IMatrix, IVec, vmid, vpoint};
 use super::rbd::{
-    IDual, IHyper, IJet2, IReal, IScalar, crba_from, kinematics, mass_weighted_com_jacobian,
+    Dual2, IDual, IHyper, IJet2, IReal, IScalar, crba_from, kinematics, mass_weighted_com_jacobian,
     point_jacobian, point_position, rnea_from,
 };
-use super::tape::{Tape, record};
+use super::tape::{Rec, Tape, record};
 use super::tm::{Tm, index};
 use super::tm_flow::{TmField, TmSet, tm_integrate};
 use super::{Interval, IntervalError};
@@ -50,6 +50,9 @@ use nalgebra::DMatrix;
 use num_rational::BigRational;
 
 /// Dimension of the validated state `(θ, q̇1, q̇2, w1, w2, u1, u2)`.
+mod tm_stride;
+pub use tm_stride::ModelStride;
+
 pub const DIM: usize = 7;
 /// Order `K` of the Taylor method of the centre (`proofs/validated-numerics.md` §4a).
 pub const TAYLOR_ORDER: usize = 10;
@@ -111,9 +114,18 @@ struct Step<'a> {
     centred: usize,
     /// Parametrise by the phase `θ` instead of time: the field divided by `θ̇`.
     theta_param: bool,
+    /// Record the tape with the post-impact quantities the correction reads (`θ⁺`,
+    /// `q⁺_3…q⁺_9`, rows 2–9 of `K`: [`NP`] inputs after the state, constant in time) as
+    /// inputs instead of constants, so that Taylor models of them can be passed in
+    /// (`tm_stride`, the second step's phase A). Interval and dual evaluations append the
+    /// enclosures `q_plus`, `k`.
+    post_inputs: bool,
     /// The field recorded for the Taylor method (on first use).
     tape: std::sync::OnceLock<Tape>,
 }
+
+/// Number of post-impact inputs of a tape with `post_inputs`: `q⁺_2…q⁺_9` and rows 2–9 of `K`.
+const NP: usize = 8 + 16;
 
 fn lift<T: IReal>(x: Interval) -> T {
     T::from_interval(x)
@@ -201,16 +213,28 @@ impl Step<'_> {
         Ok(out)
     }
 
-    /// The constraint values of the phase at `θ`, for `w` and `u`.
-    fn constraints<T: IReal>(&self, theta: T, w: [T; 2], amp: &[T; NA]) -> R<Cv<T>> {
+    /// The constraint values of the phase at `θ`, for `w` and `u`; `post`: the post-impact
+    /// quantities as values (the [`NP`] tape inputs), else `q_plus` and `k`.
+    fn constraints<T: IReal>(
+        &self,
+        theta: T,
+        w: [T; 2],
+        amp: &[T; NA],
+        post: Option<&[T]>,
+    ) -> R<Cv<T>> {
         let mut out = self.nominal(theta, amp)?;
         if self.phase == Phase::Nominal {
             return Ok(out);
         }
+        // q⁺_i (i ≥ 1) and K_ic (i ≥ 1) from `post` or the enclosures
+        let qp = |i: usize| post.map_or_else(|| lift::<T>(self.q_plus[i]), |p| p[i - 1]);
+        let kk = |i: usize, c: usize| {
+            post.map_or_else(|| lift::<T>(self.k[i][c]), |p| p[8 + 2 * (i - 1) + c])
+        };
         // correction_for: y0 = q⁺_a − h(θ⁺), v0 = q̇⁺_a / θ̇⁺ − h'(θ⁺), q̇⁺ = K w
-        let tp: T = lift(self.q_plus[1]);
+        let tp: T = qp(1);
         let at_plus = self.nominal(tp, amp)?;
-        let kw = |i: usize| lift::<T>(self.k[i][0]) * w[0] + lift::<T>(self.k[i][1]) * w[1];
+        let kw = |i: usize| kk(i, 0) * w[0] + kk(i, 1) * w[1];
         let theta_dot_plus = kw(1);
         let dc: T = lift(self.span() * Interval::point(CORRECTION_SPAN));
         let sigma = (theta - T::cst(self.base.theta_plus)).div(dc)?;
@@ -225,7 +249,7 @@ impl Step<'_> {
         let f1d = w2 * (one - T::cst(4.0) * sigma);
         let f1dd = (T::cst(6.0) * wgt * (T::cst(2.0) * sigma - one)).div(dc)?;
         for j in 0..NA {
-            let y0 = lift::<T>(self.q_plus[2 + j]) - at_plus.h[j];
+            let y0 = qp(2 + j) - at_plus.h[j];
             let v0 = kw(2 + j).div(theta_dot_plus)? - at_plus.dh[j];
             out.h[j] = out.h[j] + y0 * f0 + v0 * f1;
             out.dh[j] = out.dh[j] + y0 * f0d + v0 * f1d;
@@ -246,7 +270,8 @@ impl Step<'_> {
     fn field<T: IReal>(&self, x: &[T]) -> R<[T; DIM]> {
         let (theta, v1, v2) = (x[0], x[1], x[2]);
         let amp = self.bump_amplitudes([x[5], x[6]])?;
-        let cv = self.constraints(theta, [x[3], x[4]], &amp)?;
+        let post = (x.len() > DIM).then(|| &x[DIM..]);
+        let cv = self.constraints(theta, [x[3], x[4]], &amp, post)?;
         let q = Self::config(theta, &cv);
         let mut qd = [T::cst(0.0); 9];
         qd[0] = v1;
@@ -302,16 +327,55 @@ impl Step<'_> {
         if let Some(t) = self.tape.get() {
             return Ok(t);
         }
-        let t = record(DIM, &[false, false, false, true, true, true, true], |r| {
-            self.field(r).map(|f| f.to_vec())
+        let n = if self.post_inputs { DIM + NP } else { DIM };
+        let mut constant = vec![true; n];
+        constant[..3].fill(false);
+        let t = record(n, &constant, |r| {
+            self.field(r).map(|f| {
+                let mut out = f.to_vec();
+                out.resize(n, Rec::cst(0.0));
+                out
+            })
         })?;
         Ok(self.tape.get_or_init(|| t))
+    }
+
+    /// The enclosures of the [`NP`] post-impact inputs.
+    fn post_hull(&self) -> [Interval; NP] {
+        std::array::from_fn(|i| {
+            if i < 8 {
+                self.q_plus[1 + i]
+            } else {
+                self.k[1 + (i - 8) / 2][(i - 8) % 2]
+            }
+        })
+    }
+
+    /// The tape's solution coefficients at the state `x` (`DIM` entries), with the post-impact
+    /// inputs `post` (or their enclosures) appended when the tape has them; the state's
+    /// coefficients only.
+    fn run_tape<C: IReal>(&self, x: &[C], order: usize, post: Option<&[C]>) -> R<Vec<Vec<C>>> {
+        let tape = self.tape()?;
+        if !self.post_inputs {
+            return tape.solution_coefficients_of(x, order);
+        }
+        let mut xx = x.to_vec();
+        match post {
+            Some(p) if p.len() == NP => xx.extend_from_slice(p),
+            Some(_) => return Err(IntervalError::Dimension("post-impact inputs".into())),
+            None => xx.extend(self.post_hull().map(C::from_interval)),
+        }
+        let mut c = tape.solution_coefficients_of(&xx, order)?;
+        for ck in &mut c {
+            ck.truncate(DIM);
+        }
+        Ok(c)
     }
 
     /// Swing-foot height at `x` (phase B only).
     fn foot_height<T: IReal>(&self, x: &[T]) -> R<T> {
         let amp = self.bump_amplitudes([x[5], x[6]])?;
-        let cv = self.constraints(x[0], [x[3], x[4]], &amp)?;
+        let cv = self.constraints(x[0], [x[3], x[4]], &amp, None)?;
         let q = Self::config(x[0], &cv);
         let kin = kinematics(&self.biped.model, &q);
         Ok(point_position(&kin, self.biped.swing_tibia, &self.biped.foot)[2])
@@ -404,7 +468,6 @@ impl IntervalField for Step<'_> {
         Some((|| {
             Self::check_stall(hull)?;
             Self::check_stall(e)?;
-            let tape = self.tape()?;
             let k = self.taylor;
             let hi = Interval::point(h);
             let at = |c: &Vec<Vec<IDual<DIM>>>, m: usize| {
@@ -418,14 +481,14 @@ impl IntervalField for Step<'_> {
                 let ((jh, cc), (dh, ce)) = rayon::join(
                     || {
                         rayon::join(
-                            || tape.solution_coefficients_of(&jets(hull), mm),
-                            || tape.solution_coefficients_of(&duals(&c), mm),
+                            || self.run_tape(&jets(hull), mm, None),
+                            || self.run_tape(&duals(&c), mm, None),
                         )
                     },
                     || {
                         rayon::join(
-                            || tape.solution_coefficients_of(&duals(hull), k - 1),
-                            || tape.solution_coefficients_of(&duals(e), k),
+                            || self.run_tape(&duals(hull), k - 1, None),
+                            || self.run_tape(&duals(e), k, None),
                         )
                     },
                 );
@@ -447,8 +510,8 @@ impl IntervalField for Step<'_> {
                 (ch, ce)
             } else {
                 let (ch, ce) = rayon::join(
-                    || tape.solution_coefficients_of(&duals(hull), k - 1),
-                    || tape.solution_coefficients_of(&duals(e), k),
+                    || self.run_tape(&duals(hull), k - 1, None),
+                    || self.run_tape(&duals(e), k, None),
                 );
                 let (ch, ce) = (ch?, ce?);
                 ((0..k).map(|m| at(&ch, m)).collect(), ce)
@@ -519,11 +582,7 @@ impl Step<'_> {
         if self.taylor == 0 {
             return None;
         }
-        Some(
-            Self::check_stall(x)
-                .and_then(|_| self.tape())
-                .and_then(|t| t.solution_coefficients(x, order)),
-        )
+        Some(Self::check_stall(x).and_then(|_| self.run_tape(x, order, None)))
     }
     fn second_inner(&self, x: &[Interval], u: &[Interval], v: &[Interval]) -> Option<R<IVec>> {
         if let Err(e) = Self::check_stall(x) {
@@ -550,7 +609,7 @@ impl<const K: usize> TmField<K> for Step<'_> {
     fn taylor_models(&self, x: &[Tm<K>], order: usize) -> R<Vec<Vec<Tm<K>>>> {
         let ranges: IVec = x.iter().map(|t| t.bound()).collect();
         Self::check_stall(&ranges)?;
-        self.tape()?.solution_coefficients_of(x, order)
+        self.run_tape(x, order, None)
     }
 }
 
@@ -610,73 +669,95 @@ impl IntervalMap for Identity {
     }
 }
 
-/// The impact at a pre-impact configuration box with pre-impact velocity `B z` (`B` 9×2):
+/// The impact at pre-impact configurations `q` with pre-impact velocity `B z` (`B` 9×2):
 /// the relabelled post-impact configuration, `K` with relabelled `q̇⁺ = K z`, and the linear
-/// maps of the old stance foot's lift-off velocity and of the ground impulse.
-pub struct ImpactMap {
-    pub q: [Interval; 9],
-    pub k: [[Interval; 2]; 9],
-    pub liftoff: [[Interval; 2]; 3],
-    pub impulse: [[Interval; 2]; 3],
+/// maps of the old stance foot's lift-off velocity and of the ground impulse. Over intervals
+/// ([`ImpactMap`]: boxes) or Taylor models (`tm_stride`: functions of the box's `ζ`).
+#[derive(Clone, Debug)]
+pub struct ImpactOf<T> {
+    pub q: [T; 9],
+    pub k: [[T; 2]; 9],
+    pub liftoff: [[T; 2]; 3],
+    pub impulse: [[T; 2]; 3],
 }
+
+/// [`ImpactOf`] over interval boxes.
+pub type ImpactMap = ImpactOf<Interval>;
 
 /// The rigid impact in extended coordinates (`src/biped/model.rs::Biped::impact`) over a box
 /// of configurations, by two verified 15×15 solves, and the relabelling with its velocity
 /// map by interval duals in the two directions of `B`.
 pub fn impact_map(biped: &Biped, q: &[Interval; 9], b: &[[Interval; 2]; 9]) -> R<ImpactMap> {
+    impact_of(biped, q, b, |a, rhs| {
+        let am = IMatrix::from_fn(15, 15, |i, j| a[i][j]);
+        Ok([linalg::solve(&am, &rhs[0])?, linalg::solve(&am, &rhs[1])?])
+    })
+}
+
+/// [`impact_map`] over any [`IReal`], with `solve(A, [b₁, b₂])` enclosing `A⁻¹ bₖ` (`A`
+/// 15×15, by rows) for every point the operands enclose.
+pub(crate) fn impact_of<T: IReal>(
+    biped: &Biped,
+    q: &[T; 9],
+    b: &[[T; 2]; 9],
+    solve: impl FnOnce(&[Vec<T>], &[Vec<T>; 2]) -> R<[Vec<T>; 2]>,
+) -> R<ImpactOf<T>> {
     let m = &biped.model;
     let kin = kinematics(m, q);
     let d = crba_from(m, &kin);
     let mjc = mass_weighted_com_jacobian(m, &kin);
     let foot = point_position(&kin, biped.swing_tibia, &biped.foot);
     let jf = point_jacobian(m, &kin, biped.swing_tibia, &foot);
-    let mass = m
-        .bodies
-        .iter()
-        .fold(Interval::ZERO, |acc, b| acc + Interval::point(b.mass));
+    let mass = T::from_interval(
+        m.bodies
+            .iter()
+            .fold(Interval::ZERO, |acc, b| acc + Interval::point(b.mass)),
+    );
+    let (zero, one) = (T::cst(0.0), T::cst(1.0));
     // [D_e  −E₂ᵀ; E₂  0] [q̇_e⁺; F] = [D_e q̇_e⁻; 0], D_e = [[m I, m J_c], [m J_cᵀ, D]]
-    let mut a = IMatrix::zeros(15, 15);
+    let mut a = vec![vec![zero; 15]; 15];
     for i in 0..3 {
-        a[(i, i)] = mass;
+        a[i][i] = mass;
         for j in 0..9 {
-            a[(i, 3 + j)] = mjc[j][i];
-            a[(3 + j, i)] = mjc[j][i];
+            a[i][3 + j] = mjc[j][i];
+            a[3 + j][i] = mjc[j][i];
         }
-        a[(12 + i, i)] = Interval::ONE;
-        a[(i, 12 + i)] = -Interval::ONE;
+        a[12 + i][i] = one;
+        a[i][12 + i] = zero - one;
         for j in 0..9 {
-            a[(12 + i, 3 + j)] = jf[j][i];
-            a[(3 + j, 12 + i)] = -jf[j][i];
+            a[12 + i][3 + j] = jf[j][i];
+            a[3 + j][12 + i] = zero - jf[j][i];
         }
     }
     for i in 0..9 {
         for j in 0..9 {
-            a[(3 + i, 3 + j)] = d[i * 9 + j];
+            a[3 + i][3 + j] = d[i * 9 + j];
         }
     }
-    let mut sols = Vec::with_capacity(2);
-    for k in 0..2 {
-        let mut rhs = vec![Interval::ZERO; 15];
+    let rhs: [Vec<T>; 2] = std::array::from_fn(|k| {
+        let mut r = vec![zero; 15];
         for i in 0..3 {
-            rhs[i] = (0..9).fold(Interval::ZERO, |acc, j| acc + mjc[j][i] * b[j][k]);
+            r[i] = (0..9).fold(zero, |acc, j| acc + mjc[j][i] * b[j][k]);
         }
         for i in 0..9 {
-            rhs[3 + i] = (0..9).fold(Interval::ZERO, |acc, j| acc + d[i * 9 + j] * b[j][k]);
+            r[3 + i] = (0..9).fold(zero, |acc, j| acc + d[i * 9 + j] * b[j][k]);
         }
-        sols.push(linalg::solve(&a, &rhs)?);
-    }
+        r
+    });
+    let sols = solve(&a, &rhs)?;
     // relabel_generic over duals seeded with the two post-impact velocity columns
-    let qq: [IDual<2>; 9] = std::array::from_fn(|i| IDual {
+    let qq: [Dual2<T>; 9] = std::array::from_fn(|i| Dual2 {
         v: q[i],
         d: [sols[0][3 + i], sols[1][3 + i]],
     });
     let kq = kinematics(m, &qq);
     let r = kq.rot[biped.swing_tibia];
-    let pos = |x: IDual<2>, what: &'static str| -> R<IDual<2>> {
-        if x.v.lo() > 0.0 {
+    let pos = |x: Dual2<T>, what: &'static str| -> R<Dual2<T>> {
+        let v = x.v.value();
+        if v.lo() > 0.0 {
             Ok(x)
         } else {
-            Err(IntervalError::Domain { op: what, arg: x.v })
+            Err(IntervalError::Domain { op: what, arg: v })
         }
     };
     // yaw = atan2(r10, r00), pitch = atan2(−r20, √(r00² + r10²)), roll = atan2(r21, r22),
@@ -685,18 +766,18 @@ pub fn impact_map(biped: &Biped, q: &[Interval; 9], b: &[[Interval; 2]; 9]) -> R
     let r22 = pos(r[2][2], "relabel: roll outside (−π/2, π/2)")?;
     let yaw = r[1][0].div(r00)?.atan();
     let hyp = (r[0][0] * r[0][0] + r[1][0] * r[1][0]).sqrt()?;
-    let pitch = (IDual::cst(0.0) - r[2][0])
+    let pitch = (Dual2::cst(0.0) - r[2][0])
         .div(pos(hyp, "relabel: pitch")?)?
         .atan();
     let roll = r[2][1].div(r22)?.atan();
     let mut new = [yaw, pitch, roll, qq[8], qq[7], qq[6], qq[5], qq[4], qq[3]];
     for &i in &MIRRORED {
-        new[i] = IDual::cst(0.0) - new[i];
+        new[i] = Dual2::cst(0.0) - new[i];
     }
-    let col = |rows: std::ops::Range<usize>| -> [[Interval; 2]; 3] {
+    let col = |rows: std::ops::Range<usize>| -> [[T; 2]; 3] {
         std::array::from_fn(|i| [sols[0][rows.start + i], sols[1][rows.start + i]])
     };
-    Ok(ImpactMap {
+    Ok(ImpactOf {
         q: std::array::from_fn(|i| new[i].v),
         k: std::array::from_fn(|i| new[i].d),
         liftoff: col(0..3),
@@ -716,7 +797,7 @@ impl Touchdown<'_> {
     fn impact_over(&self, hull: &[Interval]) -> R<ImpactMap> {
         let s = self.ended;
         let amp = s.bump_amplitudes([hull[5], hull[6]])?;
-        let cv = s.constraints(hull[0], [hull[3], hull[4]], &amp)?;
+        let cv = s.constraints(hull[0], [hull[3], hull[4]], &amp, None)?;
         let q = Step::config(hull[0], &cv);
         impact_map(s.biped, &q, &surface_velocity_basis(&cv))
     }
@@ -933,6 +1014,7 @@ impl<'a> ValidatedGait<'a> {
             taylor_jacobian: self.taylor_jacobian,
             centred: self.centred_orders,
             theta_param: self.theta_param,
+            post_inputs: false,
             tape: std::sync::OnceLock::new(),
         }
     }
@@ -953,6 +1035,7 @@ impl<'a> ValidatedGait<'a> {
             taylor_jacobian: false,
             centred: 0,
             theta_param: false,
+            post_inputs: false,
             tape: std::sync::OnceLock::new(),
         };
         let th = Interval::point(c.theta_minus);
@@ -996,7 +1079,8 @@ impl<'a> ValidatedGait<'a> {
         let imp = self.first_impact()?;
         let x = Self::initial_models_of::<K>(&imp, z)?;
         let a = self.step(0, &imp, Phase::Corrected);
-        let (set, _, steps) = tm_integrate(&a, TmSet::from_models(&x), length, opts, model_orders)?;
+        let (set, _, steps, _) =
+            tm_integrate(&a, TmSet::from_models(&x), length, opts, model_orders)?;
         Ok((set, steps))
     }
 
@@ -1268,6 +1352,45 @@ impl RationalMap {
         })
     }
 
+    /// The residual bound over a Taylor-model stride (`ModelStride`): `p` re-expanded exactly
+    /// about the box centre and evaluated on the box's own models `z − ẑ = rad z · ζ`, so
+    /// `ρ_p(z) − p(z) ∈ out(ζ) − p(ẑ + rad z · ζ)` is one model per component; its range is the
+    /// bound (the models share `ζ`: nothing cancels by luck, everything common is subtracted
+    /// coefficient by coefficient).
+    pub fn residual_models<const K: usize>(
+        &self,
+        s: &ModelStride<K>,
+    ) -> Result<ResidualBound, IntervalError> {
+        let zc = [s.z[0].mid(), s.z[1].mid()];
+        let shifted = self.shifted(zc)?;
+        let dz = [0, 1].map(|k| Tm::<K>::var(s.z[k], k) - Tm::constant(Interval::point(zc[k])));
+        let mut res = [Interval::ZERO; 2];
+        let mut at_c = [Interval::ZERO; 2];
+        for c in 0..2 {
+            let mut p = Tm::<K>::cst(0.0);
+            for (a, e) in &shifted[c] {
+                let mut t = Tm::constant(enclose(a));
+                for _ in 0..e[0] {
+                    t = t * dz[0];
+                }
+                for _ in 0..e[1] {
+                    t = t * dz[1];
+                }
+                p = p + t;
+            }
+            let d = s.out[c] - p;
+            res[c] = d.bound();
+            at_c[c] = d.eval([0.0, 0.0]);
+        }
+        let norm = |v: &[Interval; 2], f: fn(Interval) -> f64| {
+            (Interval::point(f(v[0])).sqr() + Interval::point(f(v[1])).sqr()).sqrt()
+        };
+        Ok(ResidualBound {
+            upper: norm(&res, Interval::mag)?.hi(),
+            lower: norm(&at_c, Interval::mig)?.lo(),
+        })
+    }
+
     /// From a certificate primitive's `map` (JSON: per component, terms `{c: "p/q", e: [i, j]}`).
     pub fn from_json(map: &serde_json::Value) -> Result<Self, String> {
         let comp = |c: usize| -> Result<Vec<(BigRational, [u32; 2])>, String> {
@@ -1387,6 +1510,58 @@ mod tests {
             "bound {} vs sampled {worst}",
             bound.upper
         );
+    }
+
+    /// The residual over a Taylor-model stride: `out` is the map itself on the box's models
+    /// plus `δ` and a quadratic wiggle `ε ζ₀²` in the first component, so the true residual is
+    /// `δ + ε ζ₀²`: the bound holds it (≥ δ + ε) and is tight (the models share `ζ`, so `p`
+    /// cancels coefficient by coefficient, including its curvature), and the lower bound at
+    /// the centre is `δ`.
+    #[test]
+    fn residual_over_models_cancels_the_whole_map() {
+        let q = |n: i64, d: i64| BigRational::new(n.into(), d.into());
+        let map = RationalMap {
+            terms: [
+                vec![(q(1, 3), [0, 0]), (q(2, 1), [1, 0]), (q(-1, 1), [1, 1])],
+                vec![(q(-1, 1), [0, 1]), (q(3, 11), [2, 2]), (q(1, 5), [0, 3])],
+            ],
+        };
+        let (zc, r, delta, eps) = ([0.9, 1.3], 2e-2, 3e-4, 1e-5);
+        let z = zc.map(|v| Interval::centered(v, r));
+        let v = [Tm::<4>::var(z[0], 0), Tm::var(z[1], 1)];
+        let c = |x: f64| Tm::<4>::cst(x);
+        let zeta0 = Tm::<4>::var(Interval::centered(0.0, 1.0), 0);
+        let p0 = c(1.0 / 3.0) + c(2.0) * v[0] - v[0] * v[1];
+        let p1 = c(0.0) - v[1]
+            + Tm::constant(Interval::point(3.0) / Interval::point(11.0))
+                * v[0]
+                * v[0]
+                * v[1]
+                * v[1]
+            + c(0.2) * v[1] * v[1] * v[1];
+        let s = ModelStride {
+            z,
+            out: [p0 + c(delta) + c(eps) * zeta0 * zeta0, p1],
+            steps: 0,
+            touchdowns: [Interval::ZERO; 2],
+            durations: [Interval::ZERO; 2],
+        };
+        let bound = map.residual_models(&s).unwrap();
+        let truth = delta + eps;
+        assert!(
+            bound.upper >= truth && bound.upper < truth * (1.0 + 1e-6),
+            "bound {} vs the residual's maximum {truth}",
+            bound.upper
+        );
+        assert!(
+            bound.lower <= delta && bound.lower > delta * (1.0 - 1e-6),
+            "{bound:?}"
+        );
+        // a model that is not the map: the bound grows with the mismatch
+        let mut off = s.clone();
+        off.out[1] = p1 + c(1e-3) * v[0];
+        let worse = map.residual_models(&off).unwrap();
+        assert!(worse.upper > 1e-3 * zc[0], "{worse:?}");
     }
 
     /// The first correction phase over a box of 10⁻³ on degree-3 Taylor models and on the

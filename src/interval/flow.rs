@@ -88,7 +88,11 @@ pub trait IntervalField: Sync {
 
 /// The time elapsed over `tau` (of either sign) of the independent variable along trajectories
 /// in `e`: `∫₀^τ dt/ds ds ∈ τ·(dt/ds)(e)` (mean value), or `tau` itself when `s` is time.
-fn elapsed_over<F: IntervalField>(field: &F, e: &[Interval], tau: Interval) -> R<Interval> {
+pub(crate) fn elapsed_over<F: IntervalField>(
+    field: &F,
+    e: &[Interval],
+    tau: Interval,
+) -> R<Interval> {
     match field.clock_rate(e) {
         Some(rate) => Ok(tau * rate?),
         None => Ok(tau),

@@ -121,6 +121,10 @@ pub trait IReal: IScalar {
     fn value(self) -> Interval;
     /// The constant `x` (an interval, e.g. an enclosed model quantity).
     fn from_interval(x: Interval) -> Self;
+    /// `x²` (the interval square is tighter than `x · x` where `x` holds 0).
+    fn sqr(self) -> Self {
+        self * self
+    }
 }
 
 impl IReal for Interval {
@@ -141,6 +145,9 @@ impl IReal for Interval {
     }
     fn from_interval(x: Interval) -> Self {
         x
+    }
+    fn sqr(self) -> Self {
+        Interval::sqr(self)
     }
 }
 
@@ -187,6 +194,115 @@ impl<const N: usize> IReal for IDual<N> {
         IDual {
             v: x,
             d: [Interval::ZERO; N],
+        }
+    }
+}
+
+/// A first-order forward-mode dual number in two directions over any [`IReal`] `T` (e.g.
+/// Taylor models: derivatives of model-valued quantities, `interval::biped`'s relabelling
+/// velocity map): `v` encloses the value, `d[j]` the partial derivative in direction `j`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Dual2<T> {
+    pub v: T,
+    pub d: [T; 2],
+}
+
+impl<T: IScalar> Add for Dual2<T> {
+    type Output = Self;
+    fn add(self, o: Self) -> Self {
+        Dual2 {
+            v: self.v + o.v,
+            d: [self.d[0] + o.d[0], self.d[1] + o.d[1]],
+        }
+    }
+}
+
+impl<T: IScalar> Sub for Dual2<T> {
+    type Output = Self;
+    fn sub(self, o: Self) -> Self {
+        Dual2 {
+            v: self.v - o.v,
+            d: [self.d[0] - o.d[0], self.d[1] - o.d[1]],
+        }
+    }
+}
+
+impl<T: IScalar> Mul for Dual2<T> {
+    type Output = Self;
+    #[allow(clippy::suspicious_arithmetic_impl)]
+    fn mul(self, o: Self) -> Self {
+        Dual2 {
+            v: self.v * o.v,
+            d: [
+                self.d[0] * o.v + self.v * o.d[0],
+                self.d[1] * o.v + self.v * o.d[1],
+            ],
+        }
+    }
+}
+
+impl<T: IScalar> Dual2<T> {
+    fn chain(self, v: T, s: T) -> Self {
+        Dual2 {
+            v,
+            d: [self.d[0] * s, self.d[1] * s],
+        }
+    }
+}
+
+impl<T: IScalar> IScalar for Dual2<T> {
+    fn cst(x: f64) -> Self {
+        Dual2 {
+            v: T::cst(x),
+            d: [T::cst(0.0), T::cst(0.0)],
+        }
+    }
+    fn sin(self) -> Self {
+        self.chain(self.v.sin(), self.v.cos())
+    }
+    fn cos(self) -> Self {
+        self.chain(self.v.cos(), T::cst(0.0) - self.v.sin())
+    }
+}
+
+impl<T: IReal> IReal for Dual2<T> {
+    /// `(u/v)' = (u' − (u/v) v') / v`.
+    fn div(self, o: Self) -> Result<Self, IntervalError> {
+        let q = self.v.div(o.v)?;
+        Ok(Dual2 {
+            v: q,
+            d: [
+                (self.d[0] - q * o.d[0]).div(o.v)?,
+                (self.d[1] - q * o.d[1]).div(o.v)?,
+            ],
+        })
+    }
+    fn tanh(self) -> Self {
+        let t = self.v.tanh();
+        self.chain(t, T::cst(1.0) - t.sqr())
+    }
+    /// `atan' = 1 / (1 + x²)` (`1 + x² ≥ 1`: the division cannot fail on an enclosure).
+    fn atan(self) -> Self {
+        let one = T::cst(1.0);
+        match one.div(one + self.v.sqr()) {
+            Ok(s) => self.chain(self.v.atan(), s),
+            // only an unbounded operand gets here; its derivative is then (0, 1]
+            Err(_) => self.chain(self.v.atan(), T::from_interval(Interval::new(0.0, 1.0))),
+        }
+    }
+    /// `√' = 1 / (2√x)`.
+    fn sqrt(self) -> Result<Self, IntervalError> {
+        let r = self.v.sqrt()?;
+        let s = T::cst(1.0).div(r * T::cst(2.0))?;
+        Ok(self.chain(r, s))
+    }
+    fn value(self) -> Interval {
+        self.v.value()
+    }
+    fn from_interval(x: Interval) -> Self {
+        Dual2 {
+            v: T::from_interval(x),
+            d: [T::cst(0.0), T::cst(0.0)],
         }
     }
 }

@@ -126,12 +126,17 @@ impl<const K: usize> Tm<K> {
 
     /// The enclosure at one point `ζ` of the box.
     pub fn eval(&self, zeta: [f64; 2]) -> Interval {
-        let (z0, z1) = (Interval::point(zeta[0]), Interval::point(zeta[1]));
+        self.eval_interval(zeta.map(Interval::point))
+    }
+
+    /// The enclosure over a sub-box `ζ` of `[−1, 1]²` (e.g. a rounded point).
+    pub fn eval_interval(&self, zeta: [Interval; 2]) -> Interval {
+        let (z0, z1) = (zeta[0], zeta[1]);
         let mut v = self.rem;
         for m in 0..terms(K) {
             if self.c[m] != Interval::ZERO {
                 let (i, j) = EXPONENTS[m];
-                // non-negative powers of points: `powi` cannot fail
+                // non-negative powers: `powi` cannot fail
                 let zi = z0.powi(i as i32).unwrap_or(Interval::ENTIRE);
                 let zj = z1.powi(j as i32).unwrap_or(Interval::ENTIRE);
                 v += self.c[m] * zi * zj;

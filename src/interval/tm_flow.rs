@@ -12,7 +12,7 @@
 //! remainders, their coefficients' widths, the Lagrange term) moves into `B r`.
 
 use super::flow::{
-    FlowError, FlowOptions, IntervalField, LohnerSet, apriori, halve, step_jacobian,
+    FlowError, FlowOptions, IntervalField, LohnerSet, apriori, elapsed_over, halve, step_jacobian,
 };
 use super::linalg::{IMatrix, IVec, vadd};
 use super::tm::Tm;
@@ -64,6 +64,20 @@ impl<const K: usize> TmSet<K> {
     }
 
     /// The enclosure of the image of the initial point `ζ`.
+    /// The set as models alone: `P_i` with the error part's enclosure `(B r)_i` as remainder
+    /// (the correlation between the coordinates' errors is dropped).
+    pub fn models(&self) -> Vec<Tm<K>> {
+        self.p
+            .iter()
+            .zip(self.error_box())
+            .map(|(p, e)| {
+                let mut t = *p;
+                t.rem += e;
+                t
+            })
+            .collect()
+    }
+
     pub fn at(&self, zeta: [f64; 2]) -> IVec {
         let b: IVec = self.p.iter().map(|t| t.eval(zeta)).collect();
         vadd(&b, &self.error_box())
@@ -176,18 +190,21 @@ pub fn tm_step<const K: usize, F: TmField<K>>(
     Ok(Some((TmSet { p, basis, r }, j, e)))
 }
 
-/// The flow of a set over `[0, t_end]` (no events; `model_orders` as in [`tm_step`]): the set, the time reached (an interval:
-/// a point when `h_max` and `t_end` are dyadic, as in [`super::flow::integrate`]), the number
-/// of steps.
+/// The flow of a set over `[0, t_end]` (no events; `model_orders` as in [`tm_step`]): the set,
+/// the time reached (an interval: a point when `h_max` and `t_end` are dyadic, as in
+/// [`super::flow::integrate`]), the number of steps, and the time elapsed along every
+/// trajectory where the independent variable is not time (`IntervalField::clock_rate` over
+/// each step's a-priori box; the time reached otherwise).
 pub fn tm_integrate<const K: usize, F: TmField<K>>(
     field: &F,
     set: TmSet<K>,
     t_end: f64,
     opts: &FlowOptions,
     model_orders: usize,
-) -> Result<(TmSet<K>, Interval, usize), FlowError> {
+) -> Result<(TmSet<K>, Interval, usize, Interval), FlowError> {
     let mut set = set;
     let mut t = Interval::ZERO;
+    let mut elapsed = Interval::ZERO;
     let mut h = opts.h_init.min(opts.h_max);
     let mut steps = 0;
     while t.lo() < t_end {
@@ -196,7 +213,8 @@ pub fn tm_integrate<const K: usize, F: TmField<K>>(
         }
         let hh = h.min(t_end - t.mid());
         match tm_step(field, &set, hh, opts.centre_tol, model_orders)? {
-            Some((s, _, _)) => {
+            Some((s, _, e)) => {
+                elapsed += elapsed_over(field, &e, Interval::point(hh))?;
                 set = s;
                 steps += 1;
                 t += Interval::point(hh);
@@ -208,7 +226,66 @@ pub fn tm_integrate<const K: usize, F: TmField<K>>(
             None => halve(&mut h, t, opts)?,
         }
     }
-    Ok((set, t, steps))
+    Ok((set, t, steps, elapsed))
+}
+
+/// Advance the models `x` (every trajectory's state, remainders included) by the model step
+/// length `τ(ζ) ≥ 0` of the independent variable: in `parts` equal parts, each the Taylor
+/// polynomial of the flow on the models plus the Lagrange term over the a-priori enclosure of
+/// `[0, max τ / parts]`, `x(τ) = Σ_{k<K} x_k(x) τᵏ + x_K(E) τᴷ` (τ a model: for each `ζ` its own
+/// length). Returns the models and the time elapsed meanwhile; the number of parts doubles
+/// until each part has an a-priori enclosure and a Lagrange term of width ≤ `tol`.
+pub fn tm_advance<const K: usize, F: TmField<K>>(
+    field: &F,
+    x: &[Tm<K>],
+    tau: Tm<K>,
+    h_try: f64,
+    tol: f64,
+) -> R<(Vec<Tm<K>>, Interval)> {
+    let tb = tau.bound();
+    if tb.lo() < 0.0 || !tb.is_bounded() {
+        return Err(IntervalError::Domain {
+            op: "a non-negative partial step",
+            arg: tb,
+        });
+    }
+    let mut parts = ((tb.hi() / h_try).ceil() as usize).max(1);
+    let order = field.taylor_order();
+    'parts: while parts <= 4096 {
+        let frac = tau.scale_by(Interval::ONE / Interval::point(parts as f64));
+        let fb = frac.bound();
+        let h = fb.hi();
+        let mut y = x.to_vec();
+        let mut elapsed = Interval::ZERO;
+        for _ in 0..parts {
+            let hull: IVec = y.iter().map(|t| t.bound()).collect();
+            let Some(e) = apriori(field, &hull, h)? else {
+                parts *= 2;
+                continue 'parts;
+            };
+            let missing = || IntervalError::Dimension("no Taylor coefficients".into());
+            let ce = field.taylor(&e, order).ok_or_else(missing)??;
+            let lag = fb.powi(order as i32)?;
+            if ce[order].iter().any(|c| (*c * lag).width() > tol) {
+                parts *= 2;
+                continue 'parts;
+            }
+            let c = field.taylor_models(&y, order - 1)?;
+            let mut next: Vec<Tm<K>> = ce[order].iter().map(|&l| Tm::constant(l)).collect();
+            for k in (0..order).rev() {
+                for (i, v) in next.iter_mut().enumerate() {
+                    *v = *v * frac + c[k][i];
+                }
+            }
+            elapsed += elapsed_over(field, &e, fb)?;
+            y = next;
+        }
+        return Ok((y, elapsed));
+    }
+    Err(IntervalError::Domain {
+        op: "a partial step within 4096 parts",
+        arg: tb,
+    })
 }
 
 #[cfg(test)]
@@ -384,6 +461,69 @@ mod tests {
                     (0..2).all(|i| e[i].inflate(1e-14).contains(x[i])),
                     "ζ = {zeta:?}, corner ({a}, {b}): {e:?} misses {x:?}"
                 );
+            }
+        }
+    }
+
+    /// A step length that is itself a model, `τ(ζ) = τ₀ + a ζ₀ + b ζ₁` (an event time that
+    /// depends on the initial point): the advanced models contain the exact flow of each
+    /// point over its own `τ(ζ)`, narrowly, and a `τ` that may be negative is refused.
+    fn advanced(z: [Interval; 2], tau: [f64; 3]) -> (Vec<Tm<5>>, Tm<5>) {
+        let p = vec![Tm::<5>::var(z[0], 0), Tm::var(z[1], 1)];
+        let t = Tm::constant(Interval::point(tau[0]))
+            + Tm::var(Interval::centered(0.0, tau[1]), 0)
+            + Tm::var(Interval::centered(0.0, tau[2]), 1);
+        let (y, el) = tm_advance(&Twist::new(), &p, t, 1.0 / 64.0, 1e-12).unwrap();
+        // time is the independent variable: the elapsed time is the step length's range
+        assert!(
+            el.contains(t.bound().lo()) && el.contains(t.bound().hi()),
+            "{el:?}"
+        );
+        (y, t)
+    }
+
+    #[test]
+    fn a_model_step_length_advances_each_point_by_its_own_time() {
+        let z = boxed([1.0, 0.0], 0.05);
+        let (y, t) = advanced(z, [0.2, 0.1, 0.05]);
+        let mut widest: f64 = 0.0;
+        for a in [-1.0, -0.3, 0.0, 0.5, 1.0] {
+            for b in [-1.0, 0.0, 0.8, 1.0] {
+                let x = twist_exact(point_of(&z, [a, b]), t.eval([a, b]).mid());
+                let e: Vec<Interval> = y.iter().map(|m| m.eval([a, b])).collect();
+                assert!(
+                    (0..2).all(|i| e[i].inflate(1e-13).contains(x[i])),
+                    "ζ = ({a}, {b}): {e:?} misses {x:?}"
+                );
+                widest = widest.max(max_width(&e));
+            }
+        }
+        // the flow over up to 0.35 at r = 0.05 with degree 5: measured 9.3e-5
+        assert!(widest < 2e-4, "pointwise width {widest:e}");
+        // a step length reaching below 0 (0.05 − 0.1 − 0.05 < 0) is not a forward step
+        let p = vec![Tm::<5>::var(z[0], 0), Tm::var(z[1], 1)];
+        let t = Tm::constant(Interval::point(0.05))
+            + Tm::var(Interval::centered(0.0, 0.1), 0)
+            + Tm::var(Interval::centered(0.0, 0.05), 1);
+        assert!(tm_advance(&Twist::new(), &p, t, 1.0 / 64.0, 1e-12).is_err());
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(12))]
+        /// Random boxes and random affine step lengths `τ(ζ) ≥ 0`: the exact flow of random
+        /// points over their own lengths lies in the advanced models.
+        #[test]
+        fn random_model_step_lengths_contain_the_exact_flow(
+            c0 in -1.0f64..1.0, c1 in -1.0f64..1.0, r in 1e-4f64..0.1,
+            t0 in 0.01f64..0.5, fa in 0.0f64..0.45, fb in 0.0f64..0.45,
+            zs in proptest::collection::vec((-1.0f64..1.0, -1.0f64..1.0), 8),
+        ) {
+            let z = boxed([c0, c1], r);
+            let (y, t) = advanced(z, [t0, fa * t0, fb * t0]);
+            for &(a, b) in &zs {
+                let x = twist_exact(point_of(&z, [a, b]), t.eval([a, b]).mid());
+                let e: Vec<Interval> = y.iter().map(|m| m.eval([a, b])).collect();
+                prop_assert!((0..2).all(|i| e[i].inflate(1e-13).contains(x[i])), "{e:?} vs {x:?}");
             }
         }
     }
