@@ -249,26 +249,24 @@ pub fn tm_advance<const K: usize, F: TmField<K>>(
             arg: tb,
         });
     }
-    let mut parts = ((tb.hi() / h_try).ceil() as usize).max(1);
     let order = field.taylor_order();
-    'parts: while parts <= 4096 {
+    // `None`: a part without an a-priori box or with too wide a Lagrange term
+    let in_parts = |parts: usize| -> R<Option<(Vec<Tm<K>>, Interval)>> {
         let frac = tau.scale_by(Interval::ONE / Interval::point(parts as f64));
         let fb = frac.bound();
         let h = fb.hi();
+        let lag = fb.powi(order as i32)?;
         let mut y = x.to_vec();
         let mut elapsed = Interval::ZERO;
         for _ in 0..parts {
             let hull: IVec = y.iter().map(|t| t.bound()).collect();
             let Some(e) = apriori(field, &hull, h)? else {
-                parts *= 2;
-                continue 'parts;
+                return Ok(None);
             };
             let missing = || IntervalError::Dimension("no Taylor coefficients".into());
             let ce = field.taylor(&e, order).ok_or_else(missing)??;
-            let lag = fb.powi(order as i32)?;
             if ce[order].iter().any(|c| (*c * lag).width() > tol) {
-                parts *= 2;
-                continue 'parts;
+                return Ok(None);
             }
             let c = field.taylor_models(&y, order - 1)?;
             let mut next: Vec<Tm<K>> = ce[order].iter().map(|&l| Tm::constant(l)).collect();
@@ -280,7 +278,14 @@ pub fn tm_advance<const K: usize, F: TmField<K>>(
             elapsed += elapsed_over(field, &e, fb)?;
             y = next;
         }
-        return Ok((y, elapsed));
+        Ok(Some((y, elapsed)))
+    };
+    let mut parts = ((tb.hi() / h_try).ceil() as usize).max(1);
+    while parts <= 4096 {
+        if let Some(done) = in_parts(parts)? {
+            return Ok(done);
+        }
+        parts *= 2;
     }
     Err(IntervalError::Domain {
         op: "a partial step within 4096 parts",

@@ -174,7 +174,7 @@ pub(crate) fn touchdown_models<const K: usize>(
         }
         s *= 2.0;
     }
-    let theta_x = theta_x.ok_or_else(|| IntervalError::Domain {
+    let theta_x = theta_x.ok_or(IntervalError::Domain {
         op: "a monotone foot height below the touchdown",
         arg: big,
     })?;
@@ -220,6 +220,25 @@ pub(crate) fn touchdown_models<const K: usize>(
     let model = widen(tt, -(rho.checked_div(d)?));
     let range = big.intersect(model.bound()).unwrap_or(big);
     Ok((model, range))
+}
+
+/// Integrate the models `x` with a common θ ([`tm_integrate`]) to `10⁻¹²` below the range of
+/// the event angle `target(ζ)`, then advance every trajectory onto its own `target(ζ)`
+/// ([`tm_advance`]). Returns the models, the steps and the time elapsed; an error says whether
+/// it came from the partial step (1) or the integration (0).
+fn onto<const K: usize, F: TmField<K>>(
+    field: &F,
+    x: &[Tm<K>],
+    target: Tm<K>,
+    opts: &FlowOptions,
+) -> Result<(Vec<Tm<K>>, usize, Interval), (FlowError, usize)> {
+    let len = target.bound().lo() - x[0].bound().hi() - 1e-12;
+    let (set, _, steps, el) =
+        tm_integrate(field, TmSet::from_models(x), len, opts, 0).map_err(|e| (e, 0))?;
+    let xs = set.models();
+    let (y, el2) = tm_advance(field, &xs, target - xs[0], opts.h_max, opts.centre_tol)
+        .map_err(|e| (e.into(), 1))?;
+    Ok((y, steps, el + el2))
 }
 
 /// The second step's phase A with the post-impact quantities as models (the tape's
@@ -332,7 +351,6 @@ impl ValidatedGait<'_> {
         let mut touchdowns = [Interval::ZERO; 2];
         let mut durations = [Interval::ZERO; 2];
         let t_max = crate::biped::StepOptions::default().t_max;
-        let margin = 1e-12;
         for index in 0..2 {
             let fail = |part: &'static str| {
                 move |err: FlowError| StrideFailure::Flow {
@@ -359,37 +377,22 @@ impl ValidatedGait<'_> {
                 x[0] = Tm::constant(Interval::point(top));
                 elapsed += el;
             }
-            // phase A to just below σ = 1, then the partial step onto it
+            // phase A to σ = 1, phase B to the touchdown θ_td(ζ)
             let theta_a =
                 Interval::point(a.base.theta_plus) + a.span() * Interval::point(CORRECTION_SPAN);
-            let len = theta_a.lo() - x[0].bound().hi() - margin;
-            let (set, _, n, el) = tm_integrate(&fa, TmSet::from_models(&x), len, opts, 0)
-                .map_err(fail("phase A (σ < 1)"))?;
-            steps += n;
-            elapsed += el;
-            let xs = set.models();
-            let tau = Tm::constant(theta_a) - xs[0];
-            let (y, el) = tm_advance(&fa, &xs, tau, opts.h_max, opts.centre_tol)
-                .map_err(flow_err("phase A (onto σ = 1)"))?;
-            x = y;
-            elapsed += el;
-            // phase B to just below the touchdown range, then the model step onto θ_td(ζ)
+            let (y, n, el) = onto(&fa, &x, Tm::constant(theta_a), opts).map_err(|(e, last)| {
+                fail(["phase A (σ < 1)", "phase A (onto σ = 1)"][last])(e)
+            })?;
+            (x, steps, elapsed) = (y, steps + n, elapsed + el);
             let b = self.step(index, &imp, Phase::Nominal);
             let (td, range) =
                 touchdown_models(&b, u, theta_a).map_err(flow_err("phase B (touchdown)"))?;
             check_phase_limit(&b, range).map_err(model)?;
             touchdowns[index] = range;
-            let len = range.lo() - x[0].bound().hi() - margin;
-            let (set, _, n, el) = tm_integrate(&b, TmSet::from_models(&x), len, opts, 0)
-                .map_err(fail("phase B (to touchdown)"))?;
-            steps += n;
-            elapsed += el;
-            let xs = set.models();
-            let tau = td - xs[0];
-            let (y, el) = tm_advance(&b, &xs, tau, opts.h_max, opts.centre_tol)
-                .map_err(flow_err("phase B (onto the touchdown)"))?;
-            x = y;
-            elapsed += el;
+            let (y, n, el) = onto(&b, &x, td, opts).map_err(|(e, last)| {
+                fail(["phase B (to touchdown)", "phase B (onto the touchdown)"][last])(e)
+            })?;
+            (x, steps, elapsed) = (y, steps + n, elapsed + el);
             durations[index] = elapsed;
             if elapsed.hi() >= t_max {
                 return Err(StrideFailure::Model(format!(
