@@ -7,9 +7,15 @@
 //! certificate's map for the gait over the box (`RationalMap::residual_models`) against the
 //! certificate's empirical e_p, and of the same map with its linear z₀ coefficient moved so
 //! that its value at z* moves by 10⁻⁴ (a wrong fit the bound must flag).
+//!
+//! With a 9th argument `w > 0` it instead covers the region z* ± w with boxes of radius ≤ r
+//! (`interval::cover`, split down to r/8 where the bound exceeds the target, the 10th argument,
+//! default the certificate's empirical e_p) and prints each box's proven residual and the
+//! cover's bound `e_p^valid`: `… <gait> <r> <K> <h_max> <tol> <taylor_jacobian> <centred> 0 <w> [target]`.
 use num_rational::BigRational;
 use safeswitch::biped::{Biped, ConstantForce, GaitFile, StepOptions, stride};
 use safeswitch::interval::biped::{ModelStride, RationalMap, ValidatedGait};
+use safeswitch::interval::cover::{CoverOptions, cover};
 use safeswitch::interval::{FlowOptions, Interval};
 use std::time::Instant;
 
@@ -138,6 +144,67 @@ fn main() {
         .expect("a float stride")
         .z
     };
+    let w = arg(9, 0.0);
+    if w > 0.0 {
+        let (map, ep) = map
+            .as_ref()
+            .expect("certificates/biped3d.json for the fitted map");
+        let copts = CoverOptions {
+            radius: r,
+            min_radius: r / 8.0,
+            target: arg(10, *ep),
+        };
+        let region = [Interval::centered(zs[0], w), Interval::centered(zs[1], w)];
+        let t = Instant::now();
+        let bound = |b: [Interval; 2]| -> Result<f64, String> {
+            let t = Instant::now();
+            let res = match k {
+                1 => vg
+                    .stride_models::<1>(b, &opts)
+                    .map(|s| map.residual_models(&s)),
+                2 => vg
+                    .stride_models::<2>(b, &opts)
+                    .map(|s| map.residual_models(&s)),
+                3 => vg
+                    .stride_models::<3>(b, &opts)
+                    .map(|s| map.residual_models(&s)),
+                4 => vg
+                    .stride_models::<4>(b, &opts)
+                    .map(|s| map.residual_models(&s)),
+                5 => vg
+                    .stride_models::<5>(b, &opts)
+                    .map(|s| map.residual_models(&s)),
+                6 => vg
+                    .stride_models::<6>(b, &opts)
+                    .map(|s| map.residual_models(&s)),
+                _ => panic!("K in 1..=6"),
+            };
+            let out = match res {
+                Ok(Ok(rb)) => Ok(rb.upper),
+                Ok(Err(e)) => Err(e.to_string()),
+                Err(e) => Err(e.to_string()),
+            };
+            println!(
+                "  box {} × {}: {out:?} ({:.1} s)",
+                b[0],
+                b[1],
+                t.elapsed().as_secs_f64()
+            );
+            out
+        };
+        let c = cover(region, &copts, bound);
+        println!(
+            "cover of z* ± {w:e} (target {:e}): {} boxes accepted, {} refused, {} evaluated, {:.1} s; \
+             e_p^valid = {:?} (empirical e_p {ep:.3e})",
+            copts.target,
+            c.accepted.len(),
+            c.refused.len(),
+            c.evaluated,
+            t.elapsed().as_secs_f64(),
+            c.bound()
+        );
+        return;
+    }
     match k {
         1 => report::<1>(&vg, z, &opts, n, &check, map.as_ref()),
         2 => report::<2>(&vg, z, &opts, n, &check, map.as_ref()),

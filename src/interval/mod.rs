@@ -34,6 +34,7 @@
 //! See `proofs/validated-numerics.md` for what is proved and what is assumed.
 
 pub mod biped;
+pub mod cover;
 pub mod flow;
 pub mod linalg;
 pub mod rbd;
