@@ -16,6 +16,7 @@ use num_rational::BigRational;
 use safeswitch::biped::{Biped, ConstantForce, GaitFile, StepOptions, stride};
 use safeswitch::interval::biped::{ModelStride, RationalMap, ValidatedGait};
 use safeswitch::interval::cover::{CoverOptions, cover};
+use safeswitch::interval::tm::Tm;
 use safeswitch::interval::{FlowOptions, Interval};
 use std::time::Instant;
 
@@ -28,7 +29,15 @@ fn report<const K: usize>(
     map: Option<&(RationalMap, f64)>,
 ) {
     let t = Instant::now();
-    let s: ModelStride<K> = match vg.stride_models::<K>(z, opts) {
+    let mut trace = |at: &str, x: &[Tm<K>]| {
+        let rem = x[1].rem.width().max(x[2].rem.width());
+        let range = x[1].bound().width().max(x[2].bound().width());
+        println!(
+            "  {at} ({:.1} s): (q̇1, q̇2) remainders ≤ {rem:.3e}, ranges ≤ {range:.3e}",
+            t.elapsed().as_secs_f64()
+        );
+    };
+    let s: ModelStride<K> = match vg.stride_models_traced::<K>(z, opts, &mut trace) {
         Ok(s) => s,
         Err(e) => {
             println!(

@@ -336,6 +336,18 @@ impl ValidatedGait<'_> {
         z: [Interval; 2],
         opts: &FlowOptions,
     ) -> Result<ModelStride<K>, StrideFailure> {
+        self.stride_models_traced(z, opts, &mut |_, _| {})
+    }
+
+    /// [`ValidatedGait::stride_models`], calling `trace(where, models)` with the state's
+    /// models at the end of each phase and after the impact (for diagnostics: how the
+    /// remainders and ranges grow along the stride).
+    pub fn stride_models_traced<const K: usize>(
+        &self,
+        z: [Interval; 2],
+        opts: &FlowOptions,
+        trace: &mut dyn FnMut(&'static str, &[Tm<K>]),
+    ) -> Result<ModelStride<K>, StrideFailure> {
         let model = |e: IntervalError| StrideFailure::Model(e.to_string());
         if !self.theta_param {
             return Err(StrideFailure::Model(
@@ -384,6 +396,7 @@ impl ValidatedGait<'_> {
                 fail(["phase A (σ < 1)", "phase A (onto σ = 1)"][last])(e)
             })?;
             (x, steps, elapsed) = (y, steps + n, elapsed + el);
+            trace(["step 1, σ = 1", "step 2, σ = 1"][index], &x);
             let b = self.step(index, &imp, Phase::Nominal);
             let (td, range) =
                 touchdown_models(&b, u, theta_a).map_err(flow_err("phase B (touchdown)"))?;
@@ -393,6 +406,7 @@ impl ValidatedGait<'_> {
                 fail(["phase B (to touchdown)", "phase B (onto the touchdown)"][last])(e)
             })?;
             (x, steps, elapsed) = (y, steps + n, elapsed + el);
+            trace(["step 1, touchdown", "step 2, touchdown"][index], &x);
             durations[index] = elapsed;
             if elapsed.hi() >= t_max {
                 return Err(StrideFailure::Model(format!(
@@ -431,6 +445,7 @@ impl ValidatedGait<'_> {
             }
             let kw = |r: usize| im.k[r][0] * w[0] + im.k[r][1] * w[1];
             x = vec![im.q[1], kw(0), kw(1), w[0], w[1], u[0], u[1]];
+            trace("after the impact", &x);
             post = (1..9)
                 .map(|i| im.q[i])
                 .chain((1..9).flat_map(|i| im.k[i]))
