@@ -513,6 +513,79 @@ mod tests {
         assert!(solve_models(&singular, &rhs).is_err());
     }
 
+    /// The tape with the post-impact quantities as inputs (`Step::post_inputs`, the second
+    /// step's phase A) computes what the tape with them as constants does: equal at a point
+    /// with the enclosures appended, and, with models that move each of the 24 inputs by its
+    /// own amount `10⁻⁴ (i + 1) ζ₀`, at sampled `ζ` it meets the constant tape of a step whose
+    /// `q⁺`, `K` are moved by the same amounts (so the inputs' order is the one `constraints`
+    /// reads).
+    #[test]
+    fn post_impact_inputs_on_the_tape_match_the_constants() {
+        let biped = Biped::builtin();
+        let (_, gaits) = GaitFile::builtin().gaits(&biped).unwrap();
+        let g = &gaits[0];
+        let vg = ValidatedGait::new(&biped, &g.steps).unwrap();
+        let imp = vg.first_impact().unwrap();
+        let plain = vg.step(1, &imp, Phase::Corrected);
+        let mut with = vg.step(1, &imp, Phase::Corrected);
+        with.post_inputs = true;
+        let zs = g.fixed_point.map(Interval::point);
+        let kz = |i: usize| imp.k[i][0] * zs[0] + imp.k[i][1] * zs[1];
+        let x = vec![
+            imp.q[1] + Interval::point(0.01),
+            kz(0),
+            kz(1),
+            zs[0],
+            zs[1],
+            zs[0],
+            zs[1],
+        ];
+        let order = 6;
+        assert_eq!(
+            plain.run_tape(&x, order, None).unwrap(),
+            with.run_tape(&x, order, None).unwrap()
+        );
+        let shift = |i: usize| 1e-4 * (i + 1) as f64;
+        let post: Vec<Tm<3>> = with
+            .post_hull()
+            .iter()
+            .enumerate()
+            .map(|(i, &h)| Tm::constant(h) + Tm::var(Interval::centered(0.0, shift(i)), 0))
+            .collect();
+        let xm: Vec<Tm<3>> = x.iter().map(|&v| Tm::constant(v)).collect();
+        let cm = with.run_tape(&xm, order, Some(&post)).unwrap();
+        for z0 in [-1.0, 0.5, 1.0] {
+            let mut moved = imp.clone();
+            for i in 0..NP {
+                let d = Interval::point(shift(i) * z0);
+                if i < 8 {
+                    moved.q[1 + i] += d;
+                } else {
+                    moved.k[1 + (i - 8) / 2][(i - 8) % 2] += d;
+                }
+            }
+            let c = vg
+                .step(1, &moved, Phase::Corrected)
+                .run_tape(&x, order, None)
+                .unwrap();
+            for k in 0..=order {
+                for i in 0..DIM {
+                    let m = cm[k][i].eval([z0, 0.0]);
+                    assert!(
+                        m.intersect(c[k][i]).is_some(),
+                        "order {k}, component {i}, ζ₀ = {z0}: {m} vs {}",
+                        c[k][i]
+                    );
+                }
+            }
+            // and the shift is seen: the first order of q̇2 differs from the unmoved one
+            if z0 == 1.0 {
+                let c0 = plain.run_tape(&x, order, None).unwrap();
+                assert!(c0[1][2].intersect(c[1][2]).is_none());
+            }
+        }
+    }
+
     /// The first step's touchdown over a box of `u` (r = 10⁻³ at G0's fixed point): at
     /// points of the box the foot height changes sign across the model's enclosure of
     /// `θ_td` (a true root bracket, by the interval foot height at the bracket's two ends),
