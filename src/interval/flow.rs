@@ -212,6 +212,17 @@ pub enum FlowError {
     /// No a-priori enclosure was found even at the smallest step.
     #[error("no a-priori enclosure at t ≈ {t:e} with h ≥ h_min = {h_min:e}")]
     StepTooSmall { t: f64, h_min: f64 },
+    /// [`FlowError::StepTooSmall`] where the field cannot be evaluated on the set's hull
+    /// inflated as the a-priori iteration inflates it (the cause of the failure).
+    #[error(
+        "no a-priori enclosure at t ≈ {t:e} with h ≥ h_min = {h_min:e}: the field fails on \
+         the set's hull inflated by 10 %: {cause}"
+    )]
+    FieldFailsNearHull {
+        t: f64,
+        h_min: f64,
+        cause: IntervalError,
+    },
     /// More than `max_steps` steps.
     #[error("{steps} steps reached at t ≈ {t:e}")]
     TooManySteps { t: f64, steps: usize },

@@ -223,10 +223,31 @@ pub fn tm_integrate<const K: usize, F: TmField<K>>(
                     break;
                 }
             }
-            None => halve(&mut h, t, opts)?,
+            None => halve(&mut h, t, opts).map_err(|e| why_no_step(field, &set, e))?,
         }
     }
     Ok((set, t, steps, elapsed))
+}
+
+/// A [`FlowError::StepTooSmall`] with its cause when the field fails on the set's hull
+/// inflated by 10 % of its width (the a-priori iteration's first candidate at `h → 0`).
+fn why_no_step<const K: usize, F: TmField<K>>(
+    field: &F,
+    set: &TmSet<K>,
+    e: FlowError,
+) -> FlowError {
+    let FlowError::StepTooSmall { t, h_min } = e else {
+        return e;
+    };
+    let infl: IVec = set
+        .hull()
+        .iter()
+        .map(|x| x.inflate(0.1 * x.width() + 1e-15 * (1.0 + x.mag())))
+        .collect();
+    match field.eval(&infl) {
+        Err(cause) => FlowError::FieldFailsNearHull { t, h_min, cause },
+        Ok(_) => e,
+    }
 }
 
 /// Advance the models `x` (every trajectory's state, remainders included) by the model step
@@ -511,6 +532,49 @@ mod tests {
             + Tm::var(Interval::centered(0.0, 0.1), 0)
             + Tm::var(Interval::centered(0.0, 0.05), 1);
         assert!(tm_advance(&Twist::new(), &p, t, 1.0 / 64.0, 1e-12).is_err());
+    }
+
+    /// `x' = √x` from a set reaching within 10 % of its width of 0: no step exists, and the
+    /// error names the cause (the square root's domain on the inflated hull).
+    #[test]
+    fn a_failed_step_says_why() {
+        struct Root(Tape);
+        fn root<T: IReal>(x: &[T]) -> R<Vec<T>> {
+            Ok(vec![x[0].sqrt()?])
+        }
+        impl IntervalField for Root {
+            fn dim(&self) -> usize {
+                1
+            }
+            fn eval(&self, x: &[Interval]) -> R<IVec> {
+                root(x)
+            }
+            fn jacobian(&self, x: &[Interval]) -> R<IMatrix> {
+                let f = root(&[IDual::<1>::var(x[0], 0)])?;
+                Ok(IMatrix::from_fn(1, 1, |_, _| f[0].d[0]))
+            }
+            fn taylor_order(&self) -> usize {
+                6
+            }
+            fn taylor(&self, x: &[Interval], order: usize) -> Option<R<Vec<IVec>>> {
+                Some(self.0.solution_coefficients(x, order))
+            }
+        }
+        impl TmField<2> for Root {
+            fn taylor_models(&self, x: &[Tm<2>], order: usize) -> R<Vec<Vec<Tm<2>>>> {
+                self.0.solution_coefficients_of(x, order)
+            }
+        }
+        let field = Root(record(1, &[false], root).unwrap());
+        let p = [Tm::<2>::var(Interval::new(0.0005, 0.01), 0)];
+        let err = tm_integrate(&field, TmSet::from_models(&p), 0.1, &opts(), 0).unwrap_err();
+        assert!(
+            matches!(err, FlowError::FieldFailsNearHull { .. }) && err.to_string().contains("sqrt"),
+            "{err}"
+        );
+        // away from 0 the same field integrates
+        let p = [Tm::<2>::var(Interval::new(0.5, 0.51), 0)];
+        assert!(tm_integrate(&field, TmSet::from_models(&p), 0.1, &opts(), 0).is_ok());
     }
 
     proptest! {
