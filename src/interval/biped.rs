@@ -875,10 +875,10 @@ impl IntervalMap for Touchdown<'_> {
 }
 
 /// `B` with `q̇ = B (q̇1, q̇2)` on the constraint surface: `b₁ = e₁`, `b₂ = e₂ + Σ_a h'_a e_a`.
-fn surface_velocity_basis(cv: &Cv<Interval>) -> [[Interval; 2]; 9] {
-    let mut b = [[Interval::ZERO; 2]; 9];
-    b[0][0] = Interval::ONE;
-    b[1][1] = Interval::ONE;
+fn surface_velocity_basis<T: IReal>(cv: &Cv<T>) -> [[T; 2]; 9] {
+    let mut b = [[T::cst(0.0); 2]; 9];
+    b[0][0] = T::cst(1.0);
+    b[1][1] = T::cst(1.0);
     for a in 0..NA {
         b[2 + a][1] = cv.dh[a];
     }

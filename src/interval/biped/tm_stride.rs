@@ -420,13 +420,8 @@ impl ValidatedGait<'_> {
             let amp = b.bump_amplitudes(u).map_err(model)?;
             let cv = b.nominal(td, &amp).map_err(model)?;
             let q = Step::config(td, &cv);
-            let mut basis = [[Tm::<K>::cst(0.0); 2]; 9];
-            basis[0][0] = Tm::cst(1.0);
-            basis[1][1] = Tm::cst(1.0);
-            for j in 0..NA {
-                basis[2 + j][1] = cv.dh[j];
-            }
-            let im = impact_of(self.biped, &q, &basis, solve_models).map_err(model)?;
+            let im = impact_of(self.biped, &q, &surface_velocity_basis(&cv), solve_models)
+                .map_err(model)?;
             let w = [x[1], x[2]];
             let lin = |row: &[Tm<K>; 2]| (row[0] * w[0] + row[1] * w[1]).bound();
             let fz = lin(&im.impulse[2]);
@@ -615,13 +610,7 @@ mod tests {
         let th = td + Tm::var(Interval::centered(0.0, dt), 0);
         let cv = b.nominal(th, &amp).unwrap();
         let q = Step::config(th, &cv);
-        let mut basis = [[Tm::<4>::cst(0.0); 2]; 9];
-        basis[0][0] = Tm::cst(1.0);
-        basis[1][1] = Tm::cst(1.0);
-        for j in 0..NA {
-            basis[2 + j][1] = cv.dh[j];
-        }
-        let im = impact_of(&biped, &q, &basis, solve_models).unwrap();
+        let im = impact_of(&biped, &q, &surface_velocity_basis(&cv), solve_models).unwrap();
         for zeta in [[0.0, 0.0], [1.0, 1.0], [-1.0, 0.4], [0.6, -1.0]] {
             let up = [0, 1].map(|k| Interval::point(z[k].mid() + z[k].rad() * zeta[k]));
             let e = td.eval(zeta);
