@@ -113,7 +113,7 @@ impl<const N: usize> IScalar for IDual<N> {
 /// [`IScalar`] plus what the closed-loop biped needs beyond the rigid-body algorithms:
 /// checked division, `tanh` (the event controller's saturation), `atan` and `sqrt` (the
 /// Euler angles of the relabelling), and the enclosure of the value.
-pub trait IReal: IScalar {
+pub trait IReal: IScalar + 'static {
     fn div(self, o: Self) -> Result<Self, IntervalError>;
     fn tanh(self) -> Self;
     fn atan(self) -> Self;
@@ -124,6 +124,13 @@ pub trait IReal: IScalar {
     /// `x²` (the interval square is tighter than `x · x` where `x` holds 0).
     fn sqr(self) -> Self {
         self * self
+    }
+    /// The Cauchy sum `Σ_{j=0}^{k} a_j b_{k−j}` (`k + 1` the common length; `0` for empty
+    /// slices): the tape's products of series. Types with a fused form override it.
+    fn cauchy(a: &[Self], b: &[Self]) -> Self {
+        debug_assert_eq!(a.len(), b.len());
+        let k = a.len();
+        (0..k).fold(Self::cst(0.0), |acc, j| acc + a[j] * b[k - 1 - j])
     }
 }
 

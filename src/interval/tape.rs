@@ -178,6 +178,29 @@ impl Tape {
         x0: &[C],
         order: usize,
     ) -> Result<Vec<Vec<C>>, IntervalError> {
+        // the node-by-order table is large (nodes × orders × a Taylor model of ~0.7 kB): it
+        // is kept per thread and type between calls instead of being faulted in afresh
+        let mut c: Vec<C> = SCRATCH.with(|s| {
+            s.borrow_mut()
+                .remove(&std::any::TypeId::of::<C>())
+                .and_then(|b| b.downcast::<Vec<C>>().ok())
+                .map(|b| *b)
+                .unwrap_or_default()
+        });
+        let out = self.coefficients_into(x0, order, &mut c);
+        SCRATCH.with(|s| {
+            s.borrow_mut()
+                .insert(std::any::TypeId::of::<C>(), Box::new(c));
+        });
+        out
+    }
+
+    fn coefficients_into<C: IReal>(
+        &self,
+        x0: &[C],
+        order: usize,
+        c: &mut Vec<C>,
+    ) -> Result<Vec<Vec<C>>, IntervalError> {
         let zero = C::cst(0.0);
         let num = |j: usize| C::cst(j as f64);
         let kinv = |k: usize| C::from_interval(k_inv(k));
@@ -187,7 +210,8 @@ impl Tape {
         let l = order + 1;
         let n = self.nodes.len();
         // coefficient k of node i at c[i * l + k]; aux for tanh (p = 1 − t²)
-        let mut c = vec![zero; n * l];
+        c.clear();
+        c.resize(n * l, zero);
         let mut aux: Vec<C> = Vec::new();
         let mut aux_of = vec![usize::MAX; n];
         for (i, (op, _)) in self.nodes.iter().enumerate() {
@@ -222,19 +246,16 @@ impl Tape {
                         } else if cj(b) {
                             at(a, k) * at(b, 0)
                         } else {
-                            let mut acc = zero;
-                            for j in 0..=k {
-                                acc = acc + at(a, j) * at(b, k - j);
-                            }
-                            acc
+                            let (a, b) = (a as usize * l, b as usize * l);
+                            C::cauchy(&c[a..=a + k], &c[b..=b + k])
                         }
                     }
                     Op::Div(a, b) => {
                         let mut acc = at(a, k);
-                        if !cj(b) {
-                            for j in 1..=k {
-                                acc = acc - at(b, j) * c[i * l + k - j];
-                            }
+                        if !cj(b) && k > 0 {
+                            // Σ_{j=1}^{k} b_j r_{k−j}
+                            let b = b as usize * l;
+                            acc = acc - C::cauchy(&c[b + 1..=b + k], &c[i * l..i * l + k]);
                         }
                         acc.div(at(b, 0))?
                     }
@@ -273,10 +294,8 @@ impl Tape {
                             acc * kinv(k)
                         };
                         c[i * l + k] = t;
-                        let mut sq = zero;
-                        for j in 0..=k {
-                            sq = sq + c[i * l + j] * c[i * l + k - j];
-                        }
+                        let own = &c[i * l..=i * l + k];
+                        let sq = C::cauchy(own, own);
                         aux[p + k] = if k == 0 { C::cst(1.0) - sq } else { zero - sq };
                         t
                     }
@@ -294,10 +313,9 @@ impl Tape {
                         if k == 0 {
                             IReal::sqrt(at(a, 0))?
                         } else {
-                            let mut acc = at(a, k);
-                            for j in 1..k {
-                                acc = acc - c[i * l + j] * c[i * l + k - j];
-                            }
+                            // Σ_{j=1}^{k−1} r_j r_{k−j}
+                            let own = &c[i * l + 1..i * l + k];
+                            let acc = at(a, k) - C::cauchy(own, own);
                             acc.div(c[i * l] * C::cst(2.0))?
                         }
                     }
@@ -313,6 +331,14 @@ impl Tape {
         }
         Ok((0..l).map(|k| xs.iter().map(|x| x[k]).collect()).collect())
     }
+}
+
+thread_local! {
+    /// Per-thread scratch tables of [`Tape::solution_coefficients_of`], one per coefficient
+    /// type.
+    static SCRATCH: std::cell::RefCell<
+        std::collections::HashMap<std::any::TypeId, Box<dyn std::any::Any>>,
+    > = std::cell::RefCell::new(std::collections::HashMap::new());
 }
 
 #[cfg(test)]

@@ -108,15 +108,51 @@ impl<const K: usize> Tm<K> {
 
     /// Range of the polynomial part over the unit box (interval arithmetic on the monomials'
     /// ranges).
+    ///
+    /// `c·range` is `c` for the constant, `hull(c, 0)` for even monomials and `±|c|`
+    /// otherwise; the lower and upper ends are summed in floats and widened by
+    /// `2(n + 2)u Σ|ends|` (recursive summation of `n` terms) and rounded outward.
     pub fn poly_bound(&self) -> Interval {
-        let mut b = Interval::ZERO;
+        let (mut lo, mut hi, mut mag, mut n) = (0.0f64, 0.0f64, 0.0f64, 0u32);
         for m in 0..terms(K) {
-            if self.c[m] != Interval::ZERO {
-                let (i, j) = EXPONENTS[m];
-                b += self.c[m] * monomial_range(i, j);
+            let c = self.c[m];
+            if c == Interval::ZERO {
+                continue;
             }
+            let (i, j) = EXPONENTS[m];
+            let (l, h) = if m == 0 {
+                (c.lo, c.hi)
+            } else if i.is_multiple_of(2) && j.is_multiple_of(2) {
+                (c.lo.min(0.0), c.hi.max(0.0))
+            } else {
+                (-c.mag(), c.mag())
+            };
+            lo += l;
+            hi += h;
+            mag += l.abs().max(h.abs());
+            n += 1;
         }
-        b
+        if n <= 1 {
+            return if n == 0 {
+                Interval::ZERO
+            } else {
+                Interval { lo, hi }
+            };
+        }
+        let e = mag * (2.0 * (f64::from(n) + 2.0) * U) + UNDERFLOW_SLACK;
+        let (l, h) = ((lo - e).next_down(), (hi + e).next_up());
+        if l.is_finite() && h.is_finite() {
+            Interval { lo: l, hi: h }
+        } else {
+            let mut b = Interval::ZERO;
+            for m in 0..terms(K) {
+                if self.c[m] != Interval::ZERO {
+                    let (i, j) = EXPONENTS[m];
+                    b += self.c[m] * monomial_range(i, j);
+                }
+            }
+            b
+        }
     }
 
     /// Range of the model over the unit box.
@@ -269,6 +305,137 @@ impl<const K: usize> Mul for Tm<K> {
     /// (`|ζ^γ| ≤ 1` on the box): the inner sums are suffix sums over `Q`'s degree blocks, so the
     /// bound costs `O(terms)` instead of a product per pair.
     fn mul(self, o: Self) -> Self {
+        let mut t = if self.is_bounded() && o.is_bounded() {
+            let mut acc = BallSum::default();
+            acc.add_product(&self, &o);
+            acc.finish::<K>()
+        } else {
+            None
+        }
+        .map(|c| Tm {
+            c,
+            rem: Interval::ZERO,
+        })
+        .unwrap_or_else(|| self.poly_product_intervals(&o));
+        t.rem = self.product_remainder(&o);
+        t
+    }
+}
+
+/// Sums of products of polynomial parts in ball arithmetic (see [`BallSum::finish`]).
+struct BallSum {
+    s: [f64; TM_TERMS],
+    abs: [f64; TM_TERMS],
+    rad: [f64; TM_TERMS],
+    count: [u32; TM_TERMS],
+}
+
+impl Default for BallSum {
+    fn default() -> Self {
+        BallSum {
+            s: [0.0; TM_TERMS],
+            abs: [0.0; TM_TERMS],
+            rad: [0.0; TM_TERMS],
+            count: [0; TM_TERMS],
+        }
+    }
+}
+
+impl BallSum {
+    /// Accumulate the products of degree `≤ K` of `x`'s and `y`'s coefficients (bounded
+    /// operands; exact zeros contribute nothing and are not counted).
+    fn add_product<const K: usize>(&mut self, x: &Tm<K>, y: &Tm<K>) {
+        let n = terms(K);
+        let (mut mb, mut rb) = ([0.0f64; TM_TERMS], [0.0f64; TM_TERMS]);
+        for m in 0..n {
+            (mb[m], rb[m]) = ball(y.c[m]);
+        }
+        for a in 0..n {
+            if x.c[a] == Interval::ZERO {
+                continue;
+            }
+            let (i1, j1) = EXPONENTS[a];
+            let (m1, r1) = ball(x.c[a]);
+            let a1 = m1.abs();
+            // the graded order: the monomials of degree ≤ K − |α| are the first terms(K − |α|)
+            for b in 0..terms(K - i1 - j1) {
+                if y.c[b] == Interval::ZERO {
+                    continue;
+                }
+                let (i2, j2) = EXPONENTS[b];
+                let k = index(i1 + i2, j1 + j2);
+                let p = m1 * mb[b];
+                self.s[k] += p;
+                self.abs[k] += p.abs();
+                self.rad[k] += r1 * (mb[b].abs() + rb[b]) + a1 * rb[b];
+                self.count[k] += 1;
+            }
+        }
+    }
+
+    /// The coefficients (proofs/validated-numerics.md §12): for output `γ` with `n`
+    /// contributing products, `ŝ = fl Σ m_α m_β`, `Â = fl Σ |fl(m_α m_β)|`,
+    /// `T̂ = fl Σ (ρ_α (|m_β| + ρ_β) + |m_α| ρ_β)`, and the coefficient is
+    /// `ŝ ± (T̂ + c Â + c T̂ + 2⁻¹⁰⁰⁰)` with `c = 2(n + 4)u`, rounded outward. `None` when a
+    /// float overflows (the caller then takes interval products).
+    fn finish<const K: usize>(&self) -> Option<[Interval; TM_TERMS]> {
+        let mut c = [Interval::ZERO; TM_TERMS];
+        for k in 0..terms(K) {
+            if self.count[k] == 0 {
+                continue;
+            }
+            let cf = 2.0 * (f64::from(self.count[k]) + 4.0) * U;
+            let (rad, abs, s) = (self.rad[k], self.abs[k], self.s[k]);
+            let r = (rad + abs * cf + rad * cf + UNDERFLOW_SLACK).next_up();
+            let (lo, hi) = ((s - r).next_down(), (s + r).next_up());
+            if !(lo.is_finite() && hi.is_finite()) {
+                return None;
+            }
+            c[k] = Interval { lo, hi };
+        }
+        Some(c)
+    }
+}
+
+/// `[lo, hi] ⊆ [m − ρ, m + ρ]` for a bounded interval (`ρ = 0` for a point).
+#[inline]
+fn ball(x: Interval) -> (f64, f64) {
+    if x.lo == x.hi {
+        return (x.lo, 0.0);
+    }
+    let m = 0.5 * x.lo + 0.5 * x.hi;
+    // next_up(fl(d)) ≥ d for the exact difference d (round to nearest)
+    (m, (x.hi - m).max(m - x.lo).next_up())
+}
+
+/// Unit roundoff of `f64` (round to nearest).
+const U: f64 = f64::EPSILON / 2.0;
+/// Absolute slack for underflow: `2⁻¹⁰⁰⁰`, above `(3n + 3) η` for any count `n` here
+/// (`η = 2⁻¹⁰⁷⁴`, the smallest subnormal).
+const UNDERFLOW_SLACK: f64 = 9.332_636_185_032_189e-302;
+
+impl<const K: usize> Tm<K> {
+    /// Every coefficient bounded (the ball products apply).
+    fn is_bounded(&self) -> bool {
+        self.c[..terms(K)].iter().all(|c| c.is_bounded())
+    }
+
+    /// The remainder of `self · o`: `[−H, H] + B(P) S + B(Q) R + R S` (see `mul`).
+    fn product_remainder(&self, o: &Self) -> Interval {
+        let high = self.high_product_bound(o);
+        let mut rem = Interval::new(-high, high);
+        if o.rem != Interval::ZERO {
+            rem += self.poly_bound() * o.rem;
+        }
+        if self.rem != Interval::ZERO {
+            rem += o.poly_bound() * self.rem;
+            rem += self.rem * o.rem;
+        }
+        rem
+    }
+
+    /// The same coefficients in interval arithmetic (any operands).
+    fn poly_product_intervals(&self, o: &Self) -> Self {
         let n = terms(K);
         let mut c = [Interval::ZERO; TM_TERMS];
         for a in 0..n {
@@ -284,30 +451,36 @@ impl<const K: usize> Mul for Tm<K> {
                 }
             }
         }
-        // tail[d] ≥ Σ_{|β| ≥ d} |d_β| (upward: the upper end of an interval sum of points)
+        Tm {
+            c,
+            rem: Interval::ZERO,
+        }
+    }
+
+    /// `|H|`'s bound for the products of degree `> K` (see `mul`).
+    fn high_product_bound(&self, o: &Self) -> f64 {
+        let n = terms(K);
+        // tail[d] = Σ_{|β| ≥ d} |d_β| in floats, then `high = Σ_α |c_α| tail[K + 1 − |α|]`:
+        // at most 2·45 roundings along any path (each ≤ u relative) and underflow of the
+        // products (≤ 2⁻¹⁰⁷⁵ each): `(1 + 256u)` and the slack cover both
         let mut tail = [0.0f64; TM_MAX_DEGREE + 2];
         for d in (1..=K).rev() {
-            let block = (terms(d - 1)..terms(d))
-                .fold(Interval::ZERO, |acc, b| acc + Interval::point(o.c[b].mag()));
-            tail[d] = (Interval::point(tail[d + 1]) + block).hi();
+            let block: f64 = (terms(d - 1)..terms(d)).map(|b| o.c[b].mag()).sum();
+            tail[d] = tail[d + 1] + block;
         }
-        let mut high = Interval::ZERO;
+        let mut high = 0.0f64;
         for a in terms(0)..n {
             let (i1, j1) = EXPONENTS[a];
             let t = tail[K + 1 - i1 - j1];
             if t != 0.0 && self.c[a] != Interval::ZERO {
-                high += Interval::point(self.c[a].mag()) * Interval::point(t);
+                high += self.c[a].mag() * t;
             }
         }
-        let mut rem = Interval::new(-high.hi(), high.hi());
-        if o.rem != Interval::ZERO {
-            rem += self.poly_bound() * o.rem;
+        if high == 0.0 {
+            return 0.0;
         }
-        if self.rem != Interval::ZERO {
-            rem += o.poly_bound() * self.rem;
-            rem += self.rem * o.rem;
-        }
-        Tm { c, rem }
+        let up = (high * (1.0 + 256.0 * U) + UNDERFLOW_SLACK).next_up();
+        if up.is_finite() { up } else { f64::INFINITY }
     }
 }
 
@@ -356,6 +529,24 @@ impl<const K: usize> IReal for Tm<K> {
     fn from_interval(x: Interval) -> Self {
         Self::constant(x)
     }
+    /// Fused: one ball sum over all the products (one rounding bound per coefficient instead
+    /// of one per product and per addition), the remainders added as intervals.
+    fn cauchy(a: &[Self], b: &[Self]) -> Self {
+        let k = a.len();
+        if a.iter().chain(b).all(|t| t.is_bounded()) {
+            let mut acc = BallSum::default();
+            for j in 0..k {
+                acc.add_product(&a[j], &b[k - 1 - j]);
+            }
+            if let Some(c) = acc.finish::<K>() {
+                let rem = (0..k).fold(Interval::ZERO, |r, j| {
+                    r + a[j].product_remainder(&b[k - 1 - j])
+                });
+                return Tm { c, rem };
+            }
+        }
+        (0..k).fold(Self::cst(0.0), |acc, j| acc + a[j] * b[k - 1 - j])
+    }
 }
 
 #[cfg(test)]
@@ -399,6 +590,222 @@ mod tests {
                 // the remainder of a degree-5 model is O(r⁶) (measured 2–50 r⁶ over the
                 // centres, at r = 0.01 and 0.1), above the rounding floor
                 prop_assert!(e.width() < 1e-13 + 100.0 * r.powi(6), "width {} at r = {r}", e.width());
+            }
+        }
+    }
+
+    /// A random coefficient: a point or an interval, of a magnitude from 1e-160 (products
+    /// underflow) to 1e200 (products overflow: the interval product takes over), of either
+    /// sign or straddling 0.
+    fn coefficient() -> impl Strategy<Value = Interval> {
+        (
+            -1.0f64..1.0,
+            prop_oneof![Just(-160i32), Just(0), Just(3), Just(200), -20i32..20],
+            prop_oneof![Just(0.0f64), 1e-17f64..1e-14, 1e-3f64..2.0],
+            0u8..8,
+        )
+            .prop_map(|(m, e, w, zero)| {
+                if zero == 0 {
+                    return Interval::ZERO;
+                }
+                let scale = 10f64.powi(e);
+                let (a, b) = (m * scale, (m + w) * scale);
+                Interval::new(a.min(b), a.max(b))
+            })
+    }
+
+    /// Deep underflow: every product of two such points is a few subnormal units, so the
+    /// rounding of each is up to half a unit of 2⁻¹⁰⁷⁴ and only the absolute slack holds them.
+    #[test]
+    fn the_ball_product_holds_sums_of_subnormal_products() {
+        use num_rational::BigRational;
+        let q = |x: f64| BigRational::from_float(x).expect("finite");
+        for seed in 0..200u64 {
+            let v = |m: u64| {
+                let h = (seed * 0x9E37_79B9_7F4A_7C15 + m * 0xBF58_476D_1CE4_E5B9) >> 11;
+                Interval::point((1.0 + (h % 1000) as f64 / 997.0) * 1.7e-162)
+            };
+            let (ta, tb) = (
+                model((0..21).map(v).collect()),
+                model((21..42).map(v).collect()),
+            );
+            let prod = ta * tb;
+            for k in 0..21 {
+                let mut exact = BigRational::from_integer(0.into());
+                for i in 0..21 {
+                    let (i1, j1) = exponents(i);
+                    for j in 0..terms(5 - i1 - j1) {
+                        let (i2, j2) = exponents(j);
+                        if index(i1 + i2, j1 + j2) == k {
+                            exact += q(ta.c[i].lo()) * q(tb.c[j].lo());
+                        }
+                    }
+                }
+                let c = prod.c[k];
+                assert!(
+                    q(c.lo()) <= exact && exact <= q(c.hi()),
+                    "seed {seed}, coefficient {k}: {c:?}"
+                );
+            }
+        }
+    }
+
+    /// A point or a coefficient a few ulps wide, of magnitude 1e-3 to 1e3 (so that a wrong
+    /// pairing of the operands shows in the sum).
+    fn narrow_coefficient() -> impl Strategy<Value = Interval> {
+        (
+            -1.0f64..1.0,
+            -3i32..3,
+            prop_oneof![Just(0.0f64), 1e-16f64..1e-14],
+            0u8..8,
+        )
+            .prop_map(|(m, e, w, zero)| {
+                if zero == 0 {
+                    return Interval::ZERO;
+                }
+                let a = m * 10f64.powi(e);
+                Interval::new(a, a + w * a.abs())
+            })
+    }
+
+    fn model(c: Vec<Interval>) -> Tm<5> {
+        let mut t = Tm::<5>::constant(Interval::ZERO);
+        t.c[..terms(5)].copy_from_slice(&c);
+        t
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(200))]
+        /// The ball product of the polynomial parts holds the exact (rational) convolution of
+        /// any choice of reals in the coefficients (endpoints and midpoints: the extremes of a
+        /// multilinear form are at vertices), and is at most twice as wide as the interval
+        /// product plus a rounding floor of `≈ 2(n + 4)u Σ|a||b|`.
+        #[test]
+        fn the_ball_product_holds_the_exact_convolution(
+            a in proptest::collection::vec(coefficient(), 21),
+            b in proptest::collection::vec(coefficient(), 21),
+            picks in proptest::collection::vec(0u8..3, 42),
+        ) {
+            use num_rational::BigRational;
+            let (ta, tb) = (model(a), model(b));
+            let prod = ta * tb;
+            let by_intervals = ta.poly_product_intervals(&tb);
+            let pick = |x: Interval, k: u8| match k {
+                0 => x.lo(),
+                1 => x.hi(),
+                _ => x.mid(),
+            };
+            let q = |x: f64| BigRational::from_float(x).expect("finite");
+            let xa: Vec<BigRational> = (0..21).map(|m| q(pick(ta.c[m], picks[m]))).collect();
+            let xb: Vec<BigRational> = (0..21).map(|m| q(pick(tb.c[m], picks[21 + m]))).collect();
+            let mut exact = vec![BigRational::from_integer(0.into()); 21];
+            let mut mag = [0.0f64; 21];
+            for i in 0..21 {
+                let (i1, j1) = exponents(i);
+                for j in 0..terms(5 - i1 - j1) {
+                    let (i2, j2) = exponents(j);
+                    let k = index(i1 + i2, j1 + j2);
+                    exact[k] += &xa[i] * &xb[j];
+                    mag[k] += ta.c[i].mag() * tb.c[j].mag();
+                }
+            }
+            // the polynomial's range: the exact sums of the ends of `c·range(ζ^α)`
+            let (mut lo, mut hi) = (q(0.0), q(0.0));
+            let mut bounded = true;
+            for m in 0..21 {
+                let c = ta.c[m];
+                let (i, j) = exponents(m);
+                let r = monomial_range(i, j);
+                bounded &= c.is_bounded();
+                if c.is_bounded() {
+                    let ends = [c.lo() * r.lo(), c.lo() * r.hi(), c.hi() * r.lo(), c.hi() * r.hi()];
+                    lo += q(ends.iter().copied().fold(f64::INFINITY, f64::min));
+                    hi += q(ends.iter().copied().fold(f64::NEG_INFINITY, f64::max));
+                }
+            }
+            let pb = ta.poly_bound();
+            if bounded && pb.is_bounded() {
+                prop_assert!(q(pb.lo()) <= lo && hi <= q(pb.hi()), "poly_bound {pb:?}");
+            }
+            for k in 0..21 {
+                let c = prod.c[k];
+                if c.is_bounded() {
+                    prop_assert!(q(c.lo()) <= exact[k] && exact[k] <= q(c.hi()),
+                        "coefficient {k}: {c:?} misses the exact convolution");
+                    let floor = 400.0 * U * mag[k] + 1e-300;
+                    prop_assert!(c.width() <= 2.0 * by_intervals.c[k].width() + floor,
+                        "coefficient {k}: ball {c:?}, intervals {:?}", by_intervals.c[k]);
+                } else {
+                    // only when a float of the product overflows
+                    prop_assert!(mag[k] > 1e300 || !by_intervals.c[k].is_bounded(), "{k}: {c:?}");
+                }
+                // structural zeros stay exact zeros
+                if by_intervals.c[k] == Interval::ZERO {
+                    prop_assert_eq!(c, Interval::ZERO);
+                }
+            }
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(100))]
+        /// The fused Cauchy sum `Σ_j a_j b_{k−j}` of models with remainders holds, at a random
+        /// point, the exact sum of products of functions the operands enclose (coefficients
+        /// and remainders at chosen ends, in rationals), and is no wider than the sum of the
+        /// separate products plus a rounding floor.
+        #[test]
+        fn the_fused_cauchy_sum_holds_the_exact_sum_of_products(
+            len in 1usize..5,
+            coefs in proptest::collection::vec(narrow_coefficient(), 2 * 4 * 21),
+            rems in proptest::collection::vec((-1e-9f64..1e-9, 0.0f64..1e-9), 8),
+            picks in proptest::collection::vec(0u8..3, 2 * 4 * 22),
+            zeta in (-1.0f64..1.0, -1.0f64..1.0),
+        ) {
+            use num_rational::BigRational;
+            let q = |x: f64| BigRational::from_float(x).expect("finite");
+            let models: Vec<Tm<5>> = (0..2 * len)
+                .map(|t| {
+                    // degree ≤ 2 (products of degree ≤ 4 stay in the coefficients: the
+                    // enclosure is then tight enough to show a wrong pairing)
+                    let mut m = model(coefs[t * 21..(t + 1) * 21].to_vec());
+                    for c in terms(2)..21 {
+                        m.c[c] = Interval::ZERO;
+                    }
+                    m.rem = Interval::new(rems[t].0, rems[t].0 + rems[t].1);
+                    m
+                })
+                .collect();
+            let (a, b) = models.split_at(len);
+            let fused = Tm::cauchy(a, b);
+            let separate = (0..len).fold(Tm::cst(0.0), |acc, j| acc + a[j] * b[len - 1 - j]);
+            let pick = |x: Interval, k: u8| match k {
+                0 => x.lo(),
+                1 => x.hi(),
+                _ => x.mid(),
+            };
+            let z = [q(zeta.0), q(zeta.1)];
+            let value = |t: usize| -> Option<BigRational> {
+                let m = &models[t];
+                let mut v = q(pick(m.rem, picks[t * 22 + 21]));
+                for c in 0..21 {
+                    if !m.c[c].is_bounded() {
+                        return None;
+                    }
+                    let (i, j) = exponents(c);
+                    let mono = num_traits::pow(z[0].clone(), i) * num_traits::pow(z[1].clone(), j);
+                    v += q(pick(m.c[c], picks[t * 22 + c])) * mono;
+                }
+                Some(v)
+            };
+            let vals: Option<Vec<BigRational>> = (0..2 * len).map(value).collect();
+            let e = fused.eval([zeta.0, zeta.1]);
+            if let (Some(vals), true) = (vals, e.is_bounded()) {
+                let exact = (0..len).fold(q(0.0), |acc, j| acc + &vals[j] * &vals[len + len - 1 - j]);
+                prop_assert!(q(e.lo()) <= exact && exact <= q(e.hi()), "fused {e:?} at {zeta:?}");
+                let sep = separate.eval([zeta.0, zeta.1]);
+                let mag: f64 = (0..len).map(|j| a[j].bound().mag() * b[len - 1 - j].bound().mag()).sum();
+                prop_assert!(e.width() <= sep.width() * (1.0 + 1e-9) + 1e-12 * mag + 1e-300,
+                    "fused {e:?}, separate {sep:?}");
             }
         }
     }
