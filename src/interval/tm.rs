@@ -19,7 +19,7 @@
 
 use super::rbd::{IReal, IScalar};
 use super::taylor::ITaylor;
-use super::{Interval, IntervalError};
+use super::{Interval, IntervalError, add_bounds};
 use std::ops::{Add, Mul, Neg, Sub};
 
 /// Most coefficients a model holds: total degree `≤ 8` in two variables.
@@ -365,8 +365,10 @@ impl BallSum {
                 let (i2, j2) = EXPONENTS[b];
                 let k = index(i1 + i2, j1 + j2);
                 let p = m1 * mb[b];
-                self.s[k] += p;
-                self.abs[k] += p.abs();
+                let sk = self.s[k] + p;
+                self.s[k] = sk;
+                // running error bound: each rounding is ≤ u of its computed result
+                self.abs[k] += p.abs() + sk.abs();
                 self.rad[k] += r1 * (mb[b].abs() + rb[b]) + a1 * rb[b];
                 self.count[k] += 1;
             }
@@ -374,10 +376,11 @@ impl BallSum {
     }
 
     /// The coefficients (proofs/validated-numerics.md §12): for output `γ` with `n`
-    /// contributing products, `ŝ = fl Σ m_α m_β`, `Â = fl Σ |fl(m_α m_β)|`,
+    /// contributing products, `ŝ = fl Σ m_α m_β` with partial sums `ŝ_i`,
+    /// `Ê = fl Σ (|fl(m_α m_β)| + |ŝ_i|)` (a running error bound),
     /// `T̂ = fl Σ (ρ_α (|m_β| + ρ_β) + |m_α| ρ_β)`, and the coefficient is
-    /// `ŝ ± (T̂ + c Â + c T̂ + 2⁻¹⁰⁰⁰)` with `c = 2(n + 4)u`, rounded outward. `None` when a
-    /// float overflows (the caller then takes interval products).
+    /// `ŝ ± (T̂ (1 + c) + u (1 + c + 8u) Ê + 2⁻¹⁰⁰⁰)` with `c = 2(n + 4)u`, rounded outward.
+    /// `None` when a float overflows (the caller then takes interval products).
     fn finish<const K: usize>(&self) -> Option<[Interval; TM_TERMS]> {
         let mut c = [Interval::ZERO; TM_TERMS];
         for k in 0..terms(K) {
@@ -386,9 +389,9 @@ impl BallSum {
             }
             let cf = 2.0 * (f64::from(self.count[k]) + 4.0) * U;
             let (rad, abs, s) = (self.rad[k], self.abs[k], self.s[k]);
-            let r = (rad + abs * cf + rad * cf + UNDERFLOW_SLACK).next_up();
-            let (lo, hi) = ((s - r).next_down(), (s + r).next_up());
-            if !(lo.is_finite() && hi.is_finite()) {
+            let r = (rad + abs * (U * (1.0 + cf + 8.0 * U)) + rad * cf + UNDERFLOW_SLACK).next_up();
+            let (lo, hi) = (add_bounds(s, -r).0, add_bounds(s, r).1);
+            if !(lo.is_finite() && hi.is_finite() && r.is_finite()) {
                 return None;
             }
             c[k] = Interval { lo, hi };
@@ -415,6 +418,14 @@ const U: f64 = f64::EPSILON / 2.0;
 const UNDERFLOW_SLACK: f64 = 9.332_636_185_032_189e-302;
 
 impl<const K: usize> Tm<K> {
+    /// `self · o` with the coefficients in plain interval arithmetic: the reference the ball
+    /// product of `*` is tested and benchmarked against (`--bench interval`).
+    pub fn mul_intervals(self, o: Self) -> Self {
+        let mut t = self.poly_product_intervals(&o);
+        t.rem = self.product_remainder(&o);
+        t
+    }
+
     /// Every coefficient bounded (the ball products apply).
     fn is_bounded(&self) -> bool {
         self.c[..terms(K)].iter().all(|c| c.is_bounded())
