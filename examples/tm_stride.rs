@@ -1,6 +1,6 @@
 //! The whole stride of a built-in gait over a box on degree-K Taylor-model sets
 //! (proofs/validated-numerics.md §11), checked against the float model's strides:
-//! `cargo run --release --example tm_stride -- <gait 0|1|2> <radius> [K 1..6] [h_max] [tol] [taylor_jacobian 0|1] [centred_orders] [grid n]`
+//! `cargo run --release --example tm_stride -- <gait 0|1|2> <radius> [K 1..8] [h_max] [tol] [taylor_jacobian 0|1] [centred_orders] [grid n]`
 //! prints the run time, the steps, the touchdown ranges, the widest pointwise enclosure of
 //! ρ_p and the hull, whether the enclosure contains the float strides from an n × n grid
 //! of the box (corners included; default n = 10), and the proven residual of the reference
@@ -12,6 +12,8 @@
 //! (`interval::cover`, split down to r/8 where the bound exceeds the target, the 10th argument,
 //! default the certificate's empirical e_p) and prints each box's proven residual and the
 //! cover's bound `e_p^valid`: `… <gait> <r> <K> <h_max> <tol> <taylor_jacobian> <centred> 0 <w> [target]`.
+//! Each box's enclosure is cached (`$SAFESWITCH_CACHE`, else `.safeswitch-cache/`), so an
+//! interrupted or extended cover resumes: `interval::biped::stride_cache`.
 use num_rational::BigRational;
 use safeswitch::biped::{Biped, ConstantForce, GaitFile, StepOptions, stride};
 use safeswitch::interval::biped::{ModelStride, RationalMap, ValidatedGait};
@@ -164,40 +166,52 @@ fn main() {
             target: arg(10, *ep),
         };
         let region = [Interval::centered(zs[0], w), Interval::centered(zs[1], w)];
+        // the enclosures are cached per box (`$SAFESWITCH_CACHE` or `.safeswitch-cache/`): a
+        // cover interrupted or extended later resumes where it stopped
+        let cache = Some(safeswitch::fit::Cache::new(
+            safeswitch::fit::Cache::default_dir(),
+        ));
         let t = Instant::now();
         let bound = |b: [Interval; 2]| -> Result<f64, String> {
             let t = Instant::now();
             let res = match k {
                 1 => vg
-                    .stride_models::<1>(b, &opts)
-                    .map(|s| map.residual_models(&s)),
+                    .stride_models_cached::<1>(b, &opts, cache.as_ref())
+                    .map(|(s, hit)| (map.residual_models(&s), hit)),
                 2 => vg
-                    .stride_models::<2>(b, &opts)
-                    .map(|s| map.residual_models(&s)),
+                    .stride_models_cached::<2>(b, &opts, cache.as_ref())
+                    .map(|(s, hit)| (map.residual_models(&s), hit)),
                 3 => vg
-                    .stride_models::<3>(b, &opts)
-                    .map(|s| map.residual_models(&s)),
+                    .stride_models_cached::<3>(b, &opts, cache.as_ref())
+                    .map(|(s, hit)| (map.residual_models(&s), hit)),
                 4 => vg
-                    .stride_models::<4>(b, &opts)
-                    .map(|s| map.residual_models(&s)),
+                    .stride_models_cached::<4>(b, &opts, cache.as_ref())
+                    .map(|(s, hit)| (map.residual_models(&s), hit)),
                 5 => vg
-                    .stride_models::<5>(b, &opts)
-                    .map(|s| map.residual_models(&s)),
+                    .stride_models_cached::<5>(b, &opts, cache.as_ref())
+                    .map(|(s, hit)| (map.residual_models(&s), hit)),
                 6 => vg
-                    .stride_models::<6>(b, &opts)
-                    .map(|s| map.residual_models(&s)),
-                _ => panic!("K in 1..=6"),
+                    .stride_models_cached::<6>(b, &opts, cache.as_ref())
+                    .map(|(s, hit)| (map.residual_models(&s), hit)),
+                7 => vg
+                    .stride_models_cached::<7>(b, &opts, cache.as_ref())
+                    .map(|(s, hit)| (map.residual_models(&s), hit)),
+                8 => vg
+                    .stride_models_cached::<8>(b, &opts, cache.as_ref())
+                    .map(|(s, hit)| (map.residual_models(&s), hit)),
+                _ => panic!("K in 1..=8"),
             };
-            let out = match res {
-                Ok(Ok(rb)) => Ok(rb.upper),
-                Ok(Err(e)) => Err(e.to_string()),
-                Err(e) => Err(e.to_string()),
+            let (out, hit) = match res {
+                Ok((Ok(rb), hit)) => (Ok(rb.upper), hit),
+                Ok((Err(e), hit)) => (Err(e.to_string()), hit),
+                Err(e) => (Err(e.to_string()), false),
             };
             println!(
-                "  box {} × {}: {out:?} ({:.1} s)",
+                "  box {} × {}: {out:?} ({:.1} s{})",
                 b[0],
                 b[1],
-                t.elapsed().as_secs_f64()
+                t.elapsed().as_secs_f64(),
+                if hit { ", cached" } else { "" }
             );
             out
         };
@@ -221,6 +235,8 @@ fn main() {
         4 => report::<4>(&vg, z, &opts, n, &check, map.as_ref()),
         5 => report::<5>(&vg, z, &opts, n, &check, map.as_ref()),
         6 => report::<6>(&vg, z, &opts, n, &check, map.as_ref()),
-        _ => panic!("K in 1..=6"),
+        7 => report::<7>(&vg, z, &opts, n, &check, map.as_ref()),
+        8 => report::<8>(&vg, z, &opts, n, &check, map.as_ref()),
+        _ => panic!("K in 1..=8"),
     }
 }

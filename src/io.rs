@@ -54,6 +54,16 @@ pub fn read_bounded(path: &Path, limit: u64) -> std::io::Result<Vec<u8>> {
     Ok(bytes)
 }
 
+/// A cache entry's bytes ([`read_bounded`] at [`MAX_CACHE_BYTES`]): `Ok(None)` when there is
+/// no such file, `Err(why)` naming the file when it cannot be read.
+pub fn read_cache_entry(path: &Path) -> Result<Option<Vec<u8>>, String> {
+    match read_bounded(path, MAX_CACHE_BYTES) {
+        Ok(b) => Ok(Some(b)),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+        Err(e) => Err(format!("{}: cannot be read: {e}", shown_path(path))),
+    }
+}
+
 /// [`read_bounded`] as UTF-8 text (`InvalidData` if it is not).
 pub fn read_bounded_text(path: &Path, limit: u64) -> std::io::Result<String> {
     String::from_utf8(read_bounded(path, limit)?)

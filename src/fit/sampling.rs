@@ -178,10 +178,10 @@ impl Cache {
             return Lookup::Miss;
         };
         let shown = crate::io::shown_path(&path);
-        let bytes = match crate::io::read_bounded(&path, crate::io::MAX_CACHE_BYTES) {
-            Ok(b) => b,
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Lookup::Miss,
-            Err(e) => return Lookup::Corrupt(format!("{shown}: cannot be read: {e}")),
+        let bytes = match crate::io::read_cache_entry(&path) {
+            Ok(Some(b)) => b,
+            Ok(None) => return Lookup::Miss,
+            Err(why) => return Lookup::Corrupt(why),
         };
         let corrupt = |why: String| Lookup::Corrupt(format!("{shown}: {why}"));
         let header: CacheHeader = match serde_json::from_slice(&bytes) {

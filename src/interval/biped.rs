@@ -50,6 +50,7 @@ use nalgebra::DMatrix;
 use num_rational::BigRational;
 
 /// Dimension of the validated state `(θ, q̇1, q̇2, w1, w2, u1, u2)`.
+pub mod stride_cache;
 mod tm_stride;
 pub use tm_stride::ModelStride;
 
