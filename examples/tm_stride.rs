@@ -1,6 +1,6 @@
 //! The whole stride of a built-in gait over a box on degree-K Taylor-model sets
 //! (proofs/validated-numerics.md §11), checked against the float model's strides:
-//! `cargo run --release --example tm_stride -- <gait 0|1|2> <radius> [K 1..8] [h_max] [tol] [taylor_jacobian 0|1] [centred_orders] [grid n]`
+//! `cargo run --release --example tm_stride -- <gait 0|1|2> <radius> [K 1..6] [h_max] [tol] [taylor_jacobian 0|1] [centred_orders] [grid n]`
 //! prints the run time, the steps, the touchdown ranges, the widest pointwise enclosure of
 //! ρ_p and the hull, whether the enclosure contains the float strides from an n × n grid
 //! of the box (corners included; default n = 10), and the proven residual of the reference
@@ -193,13 +193,7 @@ fn main() {
                 6 => vg
                     .stride_models_cached::<6>(b, &opts, cache.as_ref())
                     .map(|(s, hit)| (map.residual_models(&s), hit)),
-                7 => vg
-                    .stride_models_cached::<7>(b, &opts, cache.as_ref())
-                    .map(|(s, hit)| (map.residual_models(&s), hit)),
-                8 => vg
-                    .stride_models_cached::<8>(b, &opts, cache.as_ref())
-                    .map(|(s, hit)| (map.residual_models(&s), hit)),
-                _ => panic!("K in 1..=8"),
+                _ => panic!("K in 1..=6"),
             };
             let (out, hit) = match res {
                 Ok((Ok(rb), hit)) => (Ok(rb.upper), hit),
@@ -235,8 +229,6 @@ fn main() {
         4 => report::<4>(&vg, z, &opts, n, &check, map.as_ref()),
         5 => report::<5>(&vg, z, &opts, n, &check, map.as_ref()),
         6 => report::<6>(&vg, z, &opts, n, &check, map.as_ref()),
-        7 => report::<7>(&vg, z, &opts, n, &check, map.as_ref()),
-        8 => report::<8>(&vg, z, &opts, n, &check, map.as_ref()),
-        _ => panic!("K in 1..=8"),
+        _ => panic!("K in 1..=6"),
     }
 }
