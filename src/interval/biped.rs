@@ -910,7 +910,8 @@ fn check_impact(imp: &ImpactMap, z: &[Interval; 2]) -> R<()> {
 /// Why a validated stride failed (no enclosure; the box may be split and tried again).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum StrideFailure {
-    #[error("step {step}, {part}: {err}")]
+    /// `step` is 0-based (0: the stride's first step); the message counts from 1.
+    #[error("step {} of 2, {part}: {err}", .step + 1)]
     Flow {
         step: usize,
         part: &'static str,

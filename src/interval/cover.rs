@@ -16,7 +16,9 @@ use rayon::prelude::*;
 /// How to cover.
 #[derive(Clone, Copy, Debug)]
 pub struct CoverOptions {
-    /// Half-width of the first tiling's boxes (at most; the region is divided evenly).
+    /// Half-width of the first tiling's boxes: the region is divided evenly into the fewest
+    /// boxes of half-width at most `radius·(1 + 10⁻⁹)` (the slack absorbs the outward rounding
+    /// of a region whose width is a whole multiple of `2·radius`).
     pub radius: f64,
     /// Boxes are not split below this half-width.
     pub min_radius: f64,
@@ -61,6 +63,11 @@ impl Cover {
     }
 }
 
+/// The fewest boxes of half-width ≤ `radius·(1 + 10⁻⁹)` across `width` (at least one).
+fn tiles(width: f64, radius: f64) -> usize {
+    ((width / (2.0 * radius) * (1.0 - 1e-9)).ceil() as usize).max(1)
+}
+
 /// `n` boxes' shared edges over `[lo, hi]`.
 fn edges(x: Interval, n: usize) -> Vec<f64> {
     (0..=n)
@@ -92,7 +99,7 @@ pub fn cover<F>(region: [Interval; 2], opts: &CoverOptions, bound: F) -> Cover
 where
     F: Fn([Interval; 2]) -> Result<f64, String> + Sync,
 {
-    let n = region.map(|x| ((x.width() / (2.0 * opts.radius)).ceil() as usize).max(1));
+    let n = region.map(|x| tiles(x.width(), opts.radius));
     let (e0, e1) = (edges(region[0], n[0]), edges(region[1], n[1]));
     let mut todo: Vec<[Interval; 2]> = (0..n[1])
         .flat_map(|j| {
@@ -150,6 +157,30 @@ mod tests {
 
     fn region() -> [Interval; 2] {
         [Interval::new(0.0, 1.0), Interval::new(0.5, 1.0)]
+    }
+
+    #[test]
+    fn a_region_a_whole_number_of_boxes_wide_gets_that_many_boxes() {
+        // z* ± 6·10⁻³ at r = 3·10⁻³ (the session-12 cover): the outward-rounded width is a few
+        // ulps above 4r, which a bare `ceil` turned into 3 × 3 boxes
+        let z = [-0.30122452251120196, 1.3787409407586122];
+        let (w, r) = (6e-3, 3e-3);
+        let region = z.map(|c| Interval::centered(c, w));
+        assert!(region[0].width() > 2.0 * w, "the region is rounded outward");
+        let opts = CoverOptions {
+            radius: r,
+            min_radius: r,
+            target: f64::INFINITY,
+        };
+        let c = cover(region, &opts, |_| Ok(0.0));
+        assert_eq!(c.accepted.len(), 4);
+        for b in &c.accepted {
+            assert!(b.z.iter().all(|x| x.rad() <= r * (1.0 + 1e-9)), "{:?}", b.z);
+        }
+        // a hair wider than a whole number of boxes still gets the extra row and column
+        assert_eq!(tiles(4.0 * r * (1.0 + 1e-6), r), 3);
+        assert_eq!(tiles(4.0 * r, r), 2);
+        assert_eq!(tiles(0.0, r), 1);
     }
 
     #[test]
