@@ -1,6 +1,6 @@
 //! The whole stride of a built-in gait over a box on degree-K Taylor-model sets
 //! (proofs/validated-numerics.md §11), checked against the float model's strides:
-//! `cargo run --release --example tm_stride -- <gait 0|1|2> <radius> [K 1..6] [h_max] [tol] [taylor_jacobian 0|1] [centred_orders] [grid n]`
+//! `cargo run --release --example tm_stride -- <gait 0|1|2> <radius> [K 5|6] [h_max] [tol] [taylor_jacobian 0|1] [centred_orders] [grid n]`
 //! prints the run time, the steps, the touchdown ranges, the widest pointwise enclosure of
 //! ρ_p and the hull, whether the enclosure contains the float strides from an n × n grid
 //! of the box (corners included; default n = 10), and the proven residual of the reference
@@ -9,15 +9,16 @@
 //! that its value at z* moves by 10⁻⁴ (a wrong fit the bound must flag).
 //!
 //! With a 9th argument `w > 0` it instead covers the region z* ± w with boxes of radius ≤ r
-//! (`interval::cover`, split down to r/8 where the bound exceeds the target, the 10th argument,
-//! default the certificate's empirical e_p) and prints each box's proven residual and the
-//! cover's bound `e_p^valid`: `… <gait> <r> <K> <h_max> <tol> <taylor_jacobian> <centred> 0 <w> [target]`.
+//! (`biped::validated::cover_gait`, the cover `certify --validated-region` runs: split down to
+//! r/8 where the bound exceeds the target, the 10th argument, default the certificate's
+//! empirical e_p) and prints each box's proven residual and the cover's bound `e_p^valid`:
+//! `… <gait> <r> <K> <h_max> <tol> <taylor_jacobian> <centred> 0 <w> [target]`.
 //! Each box's enclosure is cached (`$SAFESWITCH_CACHE`, else `.safeswitch-cache/`), so an
 //! interrupted or extended cover resumes: `interval::biped::stride_cache`.
 use num_rational::BigRational;
+use safeswitch::biped::validated::{ValidatedSettings, cover_gait};
 use safeswitch::biped::{Biped, ConstantForce, GaitFile, StepOptions, stride};
 use safeswitch::interval::biped::{ModelStride, RationalMap, ValidatedGait};
-use safeswitch::interval::cover::{CoverOptions, cover};
 use safeswitch::interval::tm::Tm;
 use safeswitch::interval::{FlowOptions, Interval};
 use std::time::Instant;
@@ -110,7 +111,7 @@ fn main() {
     let args: Vec<String> = std::env::args().collect();
     let arg = |i: usize, d: f64| args.get(i).map_or(d, |s| s.parse().expect("a number"));
     let (gi, r) = (arg(1, 0.0) as usize, arg(2, 1e-3));
-    let k = arg(3, 4.0) as usize;
+    let k = arg(3, 5.0) as usize;
     let opts = FlowOptions {
         h_init: arg(4, 1.0 / 256.0),
         h_max: arg(4, 1.0 / 256.0),
@@ -160,75 +161,43 @@ fn main() {
         let (map, ep) = map
             .as_ref()
             .expect("certificates/biped3d.json for the fitted map");
-        let copts = CoverOptions {
+        // the library's cover (what `certify --validated-region` runs), with this command's
+        // integration settings; each box's enclosure is cached (`$SAFESWITCH_CACHE` or
+        // `.safeswitch-cache/`): a cover interrupted or extended later resumes where it stopped
+        let vs = ValidatedSettings {
+            half_width: [w, w],
             radius: r,
             min_radius: r / 8.0,
-            target: arg(10, *ep),
+            degree: k,
+            h_max: opts.h_max,
+            centre_tol: opts.centre_tol,
+            taylor_jacobian: vg.taylor_jacobian,
+            centred_orders: vg.centred_orders,
         };
-        let region = [Interval::centered(zs[0], w), Interval::centered(zs[1], w)];
-        // the enclosures are cached per box (`$SAFESWITCH_CACHE` or `.safeswitch-cache/`): a
-        // cover interrupted or extended later resumes where it stopped
-        let cache = Some(safeswitch::fit::Cache::new(
-            safeswitch::fit::Cache::default_dir(),
-        ));
+        let cache = safeswitch::fit::Cache::new(safeswitch::fit::Cache::default_dir());
+        let target = arg(10, *ep);
         let t = Instant::now();
-        let bound = |b: [Interval; 2]| -> Result<f64, String> {
-            let t = Instant::now();
-            let res = match k {
-                1 => vg
-                    .stride_models_cached::<1>(b, &opts, cache.as_ref())
-                    .map(|(s, hit)| (map.residual_models(&s), hit)),
-                2 => vg
-                    .stride_models_cached::<2>(b, &opts, cache.as_ref())
-                    .map(|(s, hit)| (map.residual_models(&s), hit)),
-                3 => vg
-                    .stride_models_cached::<3>(b, &opts, cache.as_ref())
-                    .map(|(s, hit)| (map.residual_models(&s), hit)),
-                4 => vg
-                    .stride_models_cached::<4>(b, &opts, cache.as_ref())
-                    .map(|(s, hit)| (map.residual_models(&s), hit)),
-                5 => vg
-                    .stride_models_cached::<5>(b, &opts, cache.as_ref())
-                    .map(|(s, hit)| (map.residual_models(&s), hit)),
-                6 => vg
-                    .stride_models_cached::<6>(b, &opts, cache.as_ref())
-                    .map(|(s, hit)| (map.residual_models(&s), hit)),
-                _ => panic!("K in 1..=6"),
-            };
-            let (out, hit) = match res {
-                Ok((Ok(rb), hit)) => (Ok(rb.upper), hit),
-                Ok((Err(e), hit)) => (Err(e.to_string()), hit),
-                Err(e) => (Err(e.to_string()), false),
-            };
-            println!(
-                "  box {} × {}: {out:?} ({:.1} s{})",
-                b[0],
-                b[1],
+        match cover_gait(&biped, g, map, &vs, target, Some(&cache), &|l| {
+            println!("{l}")
+        }) {
+            Ok(c) => println!(
+                "cover of z* ± {w:e} (target {target:e}): {} boxes accepted ({} integrated, {} from the cache), {:.1} s; \
+                 e_p^valid = {:e} (empirical e_p {ep:.3e})",
+                c.boxes.len(),
+                c.integrated,
+                c.from_cache,
                 t.elapsed().as_secs_f64(),
-                if hit { ", cached" } else { "" }
-            );
-            out
-        };
-        let c = cover(region, &copts, bound);
-        println!(
-            "cover of z* ± {w:e} (target {:e}): {} boxes accepted, {} refused, {} evaluated, {:.1} s; \
-             e_p^valid = {:?} (empirical e_p {ep:.3e})",
-            copts.target,
-            c.accepted.len(),
-            c.refused.len(),
-            c.evaluated,
-            t.elapsed().as_secs_f64(),
-            c.bound()
-        );
+                c.bound
+            ),
+            Err(e) => println!("cover FAILED after {:.1} s: {e}", t.elapsed().as_secs_f64()),
+        }
         return;
     }
+    // K = 5 and 6 only: every degree is a whole stride monomorphised into this example, which
+    // `cargo test` builds (sessions 10–11 measured K = 3, 4 with K up to 6 here)
     match k {
-        1 => report::<1>(&vg, z, &opts, n, &check, map.as_ref()),
-        2 => report::<2>(&vg, z, &opts, n, &check, map.as_ref()),
-        3 => report::<3>(&vg, z, &opts, n, &check, map.as_ref()),
-        4 => report::<4>(&vg, z, &opts, n, &check, map.as_ref()),
         5 => report::<5>(&vg, z, &opts, n, &check, map.as_ref()),
         6 => report::<6>(&vg, z, &opts, n, &check, map.as_ref()),
-        _ => panic!("K in 1..=6"),
+        _ => panic!("K is 5 or 6"),
     }
 }

@@ -96,6 +96,7 @@ fn verify_json_carries_the_claims_and_equals_the_library_report() {
         &jobs::verify::VerifyOptions {
             cert: "certificates/demo-three-gaits.json".into(),
             pubkey: Some("certificates/demo-three-gaits.pub".into()),
+            ..Default::default()
         },
         &Quiet,
     )
@@ -121,6 +122,7 @@ fn verify_json_without_a_pinned_key_keeps_the_note_off_stdout() {
         &jobs::verify::VerifyOptions {
             cert: "certificates/demo-three-gaits.json".into(),
             pubkey: None,
+            ..Default::default()
         },
         &lines,
     )

@@ -166,7 +166,7 @@ proptest! {
         let mut b = body().clone();
         mutate(&mut b, &path, replacement);
         if run(&b).is_ok() {
-            let informational = ["settings", "model", "evidence", "tool"];
+            let informational = ["settings", "model", "evidence", "validated", "tool"];
             let top: Vec<&String> = b.as_object().map(|m| m.keys().collect()).unwrap_or_default();
             // a primitive's `name` labels it for the reader; the mathematics does not use it
             let unnamed = |v: &Value| {

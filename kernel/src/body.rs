@@ -1,7 +1,8 @@
 //! Reading a certificate body (JSON, schema `safeswitch.certificate.v1`) into exact objects.
 //!
 //! The reader is strict: unknown fields are refused (except inside the informational
-//! `settings`, `model` and `evidence` objects, which the kernel does not interpret), rationals
+//! `settings`, `model`, `evidence` and `validated` objects, which the kernel does not
+//! interpret), rationals
 //! must be in lowest terms (`"-3/4"`, `"5"`), and every size is bounded before any arithmetic.
 //! The field reference is `certificates/README.md`.
 
@@ -40,6 +41,9 @@ pub struct BodyInfo {
     pub model: Value,
     pub settings: Value,
     pub evidence: Value,
+    /// The producer's validated-numerics section (a rigorous fit residual computed outside
+    /// the kernel, `Value::Null` when absent): read as text only, never interpreted.
+    pub validated: Value,
 }
 
 /// Characters no string in a certificate may contain, because a terminal would act on them
@@ -400,6 +404,7 @@ pub fn read_body(
             "na",
             "disturbance",
             "evidence",
+            "validated",
         ],
     )?;
     let schema = r.string(r.field(top, "body", "schema")?, "schema")?;
@@ -504,10 +509,12 @@ pub fn read_body(
         model: r.field(top, "body", "model")?.clone(),
         settings: r.field(top, "body", "settings")?.clone(),
         evidence: top.get("evidence").cloned().unwrap_or(Value::Null),
+        validated: top.get("validated").cloned().unwrap_or(Value::Null),
     };
     check_texts(&info.model, "model")?;
     check_texts(&info.settings, "settings")?;
     check_texts(&info.evidence, "evidence")?;
+    check_texts(&info.validated, "validated")?;
     Ok((cert, info))
 }
 

@@ -58,6 +58,12 @@ pub fn verify_envelope(
 impl VerifiedClaims {
     /// The verified claim in words.
     pub fn statement(&self) -> String {
+        self.statement_with(false)
+    }
+
+    /// The verified claim in words; `validated`: the certificate has a `validated` section,
+    /// whose (unchecked) claim is that e bounds the true maps' residual rigorously.
+    pub fn statement_with(&self, validated: bool) -> String {
         let names = self.names.join(", ");
         let class = if self.na_num <= self.na_den {
             // N(i, k) ≤ k − i always (one switch per stride at most), so N̄a ≤ 1 admits all.
@@ -87,13 +93,19 @@ impl VerifiedClaims {
         if let Some(f) = &self.force {
             s.push_str(&format!(
                 ";\nwith the stated fit residual e = {}, fixed-point shift h = {} and force gain\n\
-                 β(F̄) = {}·F̄ + {}·F̄² (measured, not checked: see `evidence`), that covers the true\n\
+                 β(F̄) = {}·F̄ + {}·F̄² ({}), that covers the true\n\
                  maps under every horizontal pelvis force with |F(t)| ≤ F̄ = {} N ≈ {:.3} N at every\n\
                  instant (e + h + β(F̄) ≤ δ, checked exactly)",
                 f.residual,
                 f.shift,
                 f.gain,
                 f.gain2,
+                if validated {
+                    "e from validated numerics, see `validated`; the gains measured, see \
+                     `evidence`; neither checked by the kernel"
+                } else {
+                    "measured, not checked: see `evidence`"
+                },
                 f.bound,
                 ratio_f64(&f.bound)
             ));

@@ -181,6 +181,24 @@ pub fn model_hash(gait_file: &GaitFile, settings: &BipedLibrarySettings) -> Stri
     ])
 }
 
+/// The sampling settings of `certify --validated-region w`: each gait sampled and fitted on the
+/// box z* ± w (the region its validated cover encloses), no region growth, and fits of degree
+/// ≤ 3 (a degree-5 fit on a box 10⁻² wide has coefficients ~w⁻⁵ the SoS solver cannot handle).
+pub fn validated_region_settings(w: f64) -> BipedLibrarySettings {
+    BipedLibrarySettings {
+        half_width: [w, w],
+        growth_steps: 0,
+        max_degree: 3,
+        ..BipedLibrarySettings::default()
+    }
+}
+
+/// SHA-256 over the built-in URDF and `gait_file` alone: the true stride maps, whatever the
+/// sampling (the key of a certificate's `validated` section, [`super::validated`]).
+pub fn true_maps_hash(gait_file: &GaitFile) -> String {
+    sha256_hex(&[BUILTIN_URDF.as_bytes(), gait_file.to_toml().as_bytes()])
+}
+
 /// Whether `hash` is the model hash of the built-in robot and `gait_file` under the default
 /// sampling settings (any certification settings: see [`model_hash`]), so that the true maps
 /// of such a certificate are the built-in ones.
@@ -437,9 +455,6 @@ impl BipedLibrary {
     /// F̄ the largest whole millinewton (at most the probe) with e + h + g1·F̄ + g2·F̄² ≤ δ;
     /// `None` when the fit residual leaves nothing (or no gains were measured).
     pub fn force_budget(&self, delta: &BigRational) -> Option<safeswitch_kernel::ForceBudget> {
-        if self.force.is_empty() {
-            return None;
-        }
         let e = self
             .evidence
             .iter()
@@ -450,6 +465,21 @@ impl BipedLibrary {
             .iter()
             .map(|e| e.fixed_point_shift)
             .fold(0.0, f64::max);
+        self.force_budget_spending(delta, rational_above(e), rational_above(h))
+    }
+
+    /// The force budget for margin `delta` with the residual `eq` and shift `hq` given (a
+    /// validated residual against the certified map itself has `hq = 0`): F̄ the largest whole
+    /// millinewton (at most the probe) with `eq + hq + g1·F̄ + g2·F̄² ≤ δ`, the gains rounded up.
+    pub fn force_budget_spending(
+        &self,
+        delta: &BigRational,
+        eq: BigRational,
+        hq: BigRational,
+    ) -> Option<safeswitch_kernel::ForceBudget> {
+        if self.force.is_empty() {
+            return None;
+        }
         let g1 = self.force.iter().map(|g| g.gain).fold(0.0, f64::max);
         let g2 = self.force.iter().map(|g| g.gain2).fold(0.0, f64::max);
         let probe = self
@@ -457,12 +487,7 @@ impl BipedLibrary {
             .iter()
             .map(|g| g.probe)
             .fold(f64::INFINITY, f64::min);
-        let (eq, hq, g1q, g2q) = (
-            rational_above(e),
-            rational_above(h),
-            rational_above(g1),
-            rational_above(g2),
-        );
+        let (g1q, g2q) = (rational_above(g1), rational_above(g2));
         let left = delta - &eq - &hq;
         use num_traits::Signed;
         if !left.is_positive() || g1 <= 0.0 {

@@ -19,6 +19,7 @@ pub mod library;
 pub mod model;
 pub mod report;
 pub mod stride;
+pub mod validated;
 
 pub use dynamics::{ConstantForce, ExternalForce};
 pub use gait::{Gait, GaitFile};

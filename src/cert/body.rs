@@ -8,7 +8,7 @@ use num_rational::BigRational;
 use safeswitch_kernel::{Gram, PairBound, Poly};
 use serde_json::{Value, json};
 
-fn q(x: &BigRational) -> Value {
+pub(crate) fn q(x: &BigRational) -> Value {
     Value::String(x.to_string())
 }
 

@@ -62,6 +62,22 @@ pub struct CertifyOptions {
     /// longer is stopped and nothing is written.
     #[arg(long, default_value_t = 60.0, value_parser = super::parse::seconds, value_name = "SECONDS")]
     pub sampler_timeout: f64,
+    /// The built-in biped: certify only these gaits (comma-separated names, e.g. `G0,G1`).
+    #[arg(
+        long,
+        conflicts_with = "library",
+        value_delimiter = ',',
+        value_name = "NAMES"
+    )]
+    pub gaits: Option<Vec<String>>,
+    /// The built-in biped with a rigorous fit residual: sample and fit each gait on the box
+    /// z* ± W (rad/s, no region growth, fits of degree ≤ 3), cover that box by whole-stride
+    /// Taylor-model enclosures of the true map (hours: ~15 min per box per core, 2 × 2 boxes
+    /// per gait; cached per box, so an interrupted run resumes), and spend the proven bound
+    /// e^valid in the force budget instead of the empirical e_p. The certificate gets a
+    /// `validated` section (not re-checked by the kernel; `verify --recheck-residual`).
+    #[arg(long, conflicts_with = "library", value_name = "W")]
+    pub validated_region: Option<f64>,
 }
 
 impl CertifyOptions {
@@ -77,6 +93,8 @@ impl CertifyOptions {
             sampler: None,
             samples: None,
             sampler_timeout: 60.0,
+            gaits: None,
+            validated_region: None,
         }
     }
 }
@@ -97,6 +115,10 @@ pub struct CertifyReport {
     pub biped: Option<BipedEvidence>,
     /// A sampled library's fits and region growth.
     pub sampled: Option<SampledEvidence>,
+    /// `--validated-region`: each gait's cover and proven residual (validated numerics, not
+    /// re-checked by the kernel).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub validated: Option<ValidatedEvidence>,
     pub certificate: PathBuf,
     pub public_key: PathBuf,
     pub key_id: String,
@@ -150,6 +172,25 @@ pub struct BipedEvidence {
     pub force_segments: usize,
     pub force_gains: Vec<ForceGainRow>,
     pub growth: Vec<GrowthStep>,
+}
+
+/// What `--validated-region` computed.
+#[derive(Clone, Debug, Serialize)]
+pub struct ValidatedEvidence {
+    /// e^valid, the rational the force budget spends ("p/q"), and as a float.
+    pub bound: String,
+    pub bound_approx: f64,
+    pub gaits: Vec<ValidatedRow>,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct ValidatedRow {
+    pub name: String,
+    pub boxes: usize,
+    pub integrated: usize,
+    pub from_cache: usize,
+    pub seconds: f64,
+    pub bound: f64,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -374,7 +415,7 @@ pub fn certify(options: &CertifyOptions, progress: &dyn Progress) -> anyhow::Res
     };
     // the biped library was certified while its regions were grown: the same (deterministic)
     // result, not computed twice
-    let c = match biped_lib.as_ref().and_then(|b| b.0.certified.clone()) {
+    let mut c = match biped_lib.as_ref().and_then(|b| b.0.certified.clone()) {
         Some(c) => c,
         None => {
             progress.note(&format!(
@@ -385,11 +426,33 @@ pub fn certify(options: &CertifyOptions, progress: &dyn Progress) -> anyhow::Res
             crate::certify::certify_library(&lib)?
         }
     };
+    let validated = match (&biped_lib, options.validated_region) {
+        (Some(b), Some(w)) => Some(validate_biped(&b.0, &mut c, w, progress)?),
+        _ => None,
+    };
     let delta_f = to_f64(&c.claims.delta);
-    let body = match &biped_lib {
+    let mut body = match &biped_lib {
         None => crate::cert::body::body(&lib, &c),
         Some(b) => b.0.body(&c),
     };
+    if let Some((v, _)) = &validated {
+        body["validated"] = v.clone();
+        body["evidence"]["force_class"]["chain"] = serde_json::Value::String(
+            "e + h + g1·F̄ + g2·F̄² ≤ δ: the arithmetic is checked by the kernel (disturbance.force); e is the VALIDATED residual (section `validated`: validated numerics, not re-checked by the kernel) against the certified maps themselves, so h = 0; g1 and g2 (force gain) are EMPIRICAL".into(),
+        );
+        body["evidence"]["reading"] = serde_json::Value::String(format!(
+            "the validated residual e^valid uses {:.2}% of δ on the validated regions; the rest covers every horizontal pelvis force with |F(t)| ≤ F̄ (given the empirical force gain: see force_class)",
+            100.0
+                * to_f64(
+                    &c.claims
+                        .force
+                        .as_ref()
+                        .map(|f| f.residual.clone())
+                        .unwrap_or_default()
+                )
+                / delta_f
+        ));
+    }
     let public_key = seal_check_write(&body, &key, &options.out)?;
     let public = key.verifying_key().to_bytes();
     let (library, primitives, claims, diagnostics) = claims_part(&lib, &c);
@@ -442,6 +505,25 @@ pub fn certify(options: &CertifyOptions, progress: &dyn Progress) -> anyhow::Res
         diagnostics,
         biped,
         sampled: None,
+        validated: validated.map(|(_, covers)| ValidatedEvidence {
+            bound: c
+                .claims
+                .force
+                .as_ref()
+                .map_or_else(String::new, |f| f.residual.to_string()),
+            bound_approx: covers.iter().map(|c| c.bound).fold(0.0, f64::max),
+            gaits: covers
+                .iter()
+                .map(|c| ValidatedRow {
+                    name: c.name.clone(),
+                    boxes: c.boxes.len(),
+                    integrated: c.integrated,
+                    from_cache: c.from_cache,
+                    seconds: c.seconds,
+                    bound: c.bound,
+                })
+                .collect(),
+        }),
         certificate: options.out.clone(),
         public_key,
         key_id: kernel::envelope::key_id(&public),
@@ -458,10 +540,21 @@ fn build_biped_library(
     use crate::biped::{Biped, GaitFile};
     let biped = Biped::builtin();
     let file = GaitFile::builtin();
-    let (_, gaits) = file.gaits(&biped)?;
+    let (_, all) = file.gaits(&biped)?;
+    let gaits = match &options.gaits {
+        None => all,
+        Some(names) => pick_gaits(&all, names)?,
+    };
     let cache = crate::fit::Cache::new(crate::fit::Cache::default_dir());
     let t = std::time::Instant::now();
     let mut settings = BipedLibrarySettings::default();
+    if let Some(w) = options.validated_region {
+        if !(w.is_finite() && w > 0.0 && w <= 0.05) {
+            bail!("--validated-region {w}: a half-width in (0, 0.05] rad/s");
+        }
+        // the fitted region is the validated one (no growth, low degrees)
+        settings = crate::biped::library::validated_region_settings(w);
+    }
     if let Some(m) = &options.lyapunov {
         settings.lyapunov = m.to_string();
     }
@@ -475,12 +568,120 @@ fn build_biped_library(
     let seconds = t.elapsed().as_secs_f64();
     let hits = lib.evidence.iter().filter(|e| e.samples_from_cache).count();
     progress.line(&format!(
-        "sampled, fitted and certified {} gaits (regions grown) in {:.1} s ({} sampled from the cache)",
+        "sampled, fitted and certified {} gaits ({}) in {:.1} s ({} sampled from the cache)",
         lib.evidence.len(),
+        if settings.growth_steps > 0 {
+            "regions grown"
+        } else {
+            "on the box z* ± half-width, no growth"
+        },
         seconds,
         hits
     ));
     Ok((lib, seconds))
+}
+
+/// The built-in gaits named (in the order given; each once).
+fn pick_gaits(
+    all: &[crate::biped::Gait],
+    names: &[String],
+) -> anyhow::Result<Vec<crate::biped::Gait>> {
+    let mut out: Vec<crate::biped::Gait> = Vec::new();
+    for n in names {
+        let g = all.iter().find(|g| &g.name == n).with_context(|| {
+            let known: Vec<&str> = all.iter().map(|g| g.name.as_str()).collect();
+            format!("--gaits: no built-in gait {n:?} (the gaits are {known:?})")
+        })?;
+        if out.iter().any(|o| o.name == g.name) {
+            bail!("--gaits: {n:?} named twice");
+        }
+        out.push(g.clone());
+    }
+    if out.is_empty() {
+        bail!("--gaits: name at least one gait");
+    }
+    Ok(out)
+}
+
+/// `certify --validated-region W`: cover every gait's region with validated enclosures of
+/// its true stride map, bound the certified map's residual on each box, and spend the largest
+/// bound (h = 0: the bound is against the certified map itself) in the force budget; the
+/// kernel re-checks the budget. Returns the section and the covers.
+fn validate_biped(
+    b: &crate::biped::library::BipedLibrary,
+    c: &mut crate::certify::Certified,
+    w: f64,
+    progress: &dyn Progress,
+) -> anyhow::Result<(serde_json::Value, Vec<crate::biped::validated::GaitCover>)> {
+    use crate::biped::validated::{ValidatedSettings, cover_gait, section};
+    use crate::biped::{Biped, GaitFile};
+    use crate::interval::biped::RationalMap;
+    let biped = Biped::builtin();
+    let file = GaitFile::builtin();
+    let (_, all) = file.gaits(&biped)?;
+    let vs = ValidatedSettings::for_region(w);
+    let body = b.body(c);
+    let delta = to_f64(&c.claims.delta);
+    let target = b.settings.max_residual_share * delta;
+    let cache = crate::fit::Cache::new(crate::fit::Cache::default_dir());
+    let mut covers = Vec::new();
+    for (k, name) in c.certificate.names.iter().enumerate() {
+        let gait = all
+            .iter()
+            .find(|g| &g.name == name)
+            .with_context(|| format!("no built-in gait {name}"))?;
+        let map =
+            RationalMap::from_json(&body["primitives"][k]["map"]).map_err(anyhow::Error::msg)?;
+        progress.line(&format!(
+            "validated residual of {name}: covering z* ± {w:e} with boxes of radius ≤ {:e} (degree-{} Taylor models; target {target:.3e} = {}·δ; stride cache {}) …",
+            vs.radius,
+            vs.degree,
+            b.settings.max_residual_share,
+            cache.dir().display()
+        ));
+        let line = |l: &str| progress.line(l);
+        let cover = cover_gait(&biped, gait, &map, &vs, target, Some(&cache), &line)
+            .map_err(anyhow::Error::msg)?;
+        let region = cover.region;
+        let basin = &c.certificate.primitives[k];
+        if !crate::biped::validated::basin_inside(
+            &basin.lyapunov,
+            &basin.level,
+            &basin.fixed_point,
+            &region,
+        )
+        .map_err(anyhow::Error::msg)?
+        {
+            bail!(
+                "gait {name}: its basin {{V ≤ {}}} is not inside the validated region {region:?}",
+                basin.level
+            );
+        }
+        progress.line(&format!(
+            "  {name}: {} boxes ({} integrated, {} from the cache, {:.1} s), e^valid = {:.3e}",
+            cover.boxes.len(),
+            cover.integrated,
+            cover.from_cache,
+            cover.seconds,
+            cover.bound
+        ));
+        covers.push(cover);
+    }
+    let (v, eq) = section(&file, &vs, &covers).map_err(anyhow::Error::msg)?;
+    let budget = b
+        .force_budget_spending(&c.claims.delta, eq.clone(), num_rational::BigRational::from_integer(0.into()))
+        .with_context(|| {
+            format!(
+                "the validated residual e^valid = {eq} leaves nothing of δ = {} for a force (or no force gains were measured)",
+                c.claims.delta
+            )
+        })?;
+    c.certificate.disturbance.force = Some(budget);
+    c.claims =
+        kernel::check_switching(&c.certificate, &kernel::Limits::default()).map_err(|e| {
+            anyhow::anyhow!("the kernel refused the validated force budget (a producer bug): {e}")
+        })?;
+    Ok((crate::cert::body::stringify_floats(v), covers))
 }
 
 /// `certify --sampler CMD --library FILE` or `certify --samples ROWS --library FILE`.
@@ -587,6 +788,7 @@ fn certify_sampled(
         diagnostics,
         biped: None,
         sampled: Some(sampled),
+        validated: None,
         certificate: options.out.clone(),
         public_key,
         key_id: kernel::envelope::key_id(&public),
@@ -711,8 +913,13 @@ impl CertifyReport {
             writeln!(
                 f,
                 "force class: every horizontal pelvis force with |F(t)| ≤ F̄ = {:.3} N at every instant \
-                 (e + h + g1·F̄ + g2·F̄² ≤ δ checked by the kernel; e, h, g1, g2 empirical)",
-                fc.bound_newtons
+                 (e + h + g1·F̄ + g2·F̄² ≤ δ checked by the kernel; {})",
+                fc.bound_newtons,
+                if self.validated.is_some() {
+                    "e validated (below), h = 0, g1, g2 empirical"
+                } else {
+                    "e, h, g1, g2 empirical"
+                }
             )?;
         } else if m.max_integrated_force > 0.0 {
             writeln!(
@@ -824,6 +1031,21 @@ impl fmt::Display for CertifyReport {
         self.fmt_claims(f)?;
         if let Some(b) = &self.biped {
             self.fmt_biped(b, f)?;
+        }
+        if let Some(v) = &self.validated {
+            writeln!(f)?;
+            writeln!(
+                f,
+                "validated residual (validated numerics, not re-checked by the kernel; `verify --recheck-residual` re-runs it): e^valid = {} ≈ {:.3e}, spent in the force budget with h = 0",
+                v.bound, v.bound_approx
+            )?;
+            for g in &v.gaits {
+                writeln!(
+                    f,
+                    "  {}: {} boxes ({} integrated, {} from the stride cache, {:.1} s), bound {:.3e}",
+                    g.name, g.boxes, g.integrated, g.from_cache, g.seconds, g.bound
+                )?;
+            }
         }
         writeln!(f)?;
         writeln!(

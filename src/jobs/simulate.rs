@@ -192,6 +192,7 @@ pub fn simulate(
         &VerifyOptions {
             cert: options.cert.clone(),
             pubkey: options.pubkey.clone(),
+            ..VerifyOptions::default()
         },
         progress,
     )?;
@@ -537,7 +538,15 @@ fn biped_truths(v: &kernel::verify::Verified, full_order: bool) -> anyhow::Resul
     use crate::biped::{Biped, GaitFile, Mode, StepOptions};
     let file = GaitFile::builtin();
     let have = v.info.model["sha256"].as_str().unwrap_or("");
-    if !is_builtin_model(&file, have) {
+    // a `certify --validated-region w` certificate: the built-in maps sampled on z* ± w
+    let validated_region = v.info.validated["settings"]["half_width"][0]
+        .as_str()
+        .and_then(|w| w.parse::<f64>().ok())
+        .filter(|w| w.is_finite() && *w > 0.0);
+    let validated_model = validated_region.is_some_and(|w| {
+        model_hash(&file, &crate::biped::library::validated_region_settings(w)) == have
+    });
+    if !is_builtin_model(&file, have) && !validated_model {
         let want = model_hash(&file, &BipedLibrarySettings::default());
         bail!(
             "the certificate was made from a different biped model or gait file (model sha256 {}, \

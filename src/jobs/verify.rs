@@ -20,6 +20,20 @@ pub struct VerifyOptions {
     /// certificate is used, which only shows the file is self-consistent.
     #[arg(long)]
     pub pubkey: Option<PathBuf>,
+    /// After the kernel: re-derive the certificate's `validated` section (a built-in biped
+    /// certificate made with `certify --validated-region`): the boxes tile every gait's region,
+    /// each basin lies inside it (exact), and every box's stride enclosure is integrated again
+    /// and its residual bound recomputed — minutes to hours (about 15 min per box per core).
+    #[arg(long)]
+    pub recheck_residual: bool,
+    /// With --recheck-residual: take the enclosures from this stride cache where it has them
+    /// (only the residuals and the geometry are then re-derived, not the integration).
+    #[arg(long, requires = "recheck_residual", value_name = "DIR")]
+    pub stride_cache: Option<PathBuf>,
+    /// With --stride-cache: a box the cache does not hold is a failure, not integrated (a
+    /// quick re-check of the geometry and the residuals in seconds).
+    #[arg(long, requires = "stride_cache")]
+    pub cache_only: bool,
 }
 
 /// The verified claims, exact (rationals as `"p/q"`) with a float beside each for reading.
@@ -120,6 +134,13 @@ pub struct VerifyReport {
     pub claims: Claims,
     /// The verified claim in words.
     pub statement: String,
+    /// The `validated` section's bound e^valid ("p/q"), when the certificate has one (not
+    /// checked by the kernel).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub validated_bound: Option<String>,
+    /// What `--recheck-residual` re-derived.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub recheck: Option<crate::biped::validated::Rechecked>,
 }
 
 /// A certificate verified by the kernel, with the key that verified it.
@@ -167,20 +188,84 @@ pub fn open(options: &VerifyOptions, progress: &dyn Progress) -> anyhow::Result<
 /// Verifies a certificate: signature, then every exact claim.
 pub fn verify(options: &VerifyOptions, progress: &dyn Progress) -> anyhow::Result<VerifyReport> {
     let o = open(options, progress)?;
+    let validated = &o.verified.info.validated;
+    let validated_bound = validated
+        .get("bound")
+        .and_then(serde_json::Value::as_str)
+        .map(str::to_string);
+    let recheck = if options.recheck_residual {
+        let bytes = crate::io::read_bounded(&options.cert, crate::io::MAX_CERTIFICATE_BYTES)
+            .with_context(|| {
+                format!("cannot read the certificate {}", shown_path(&options.cert))
+            })?;
+        let key = crate::cert::envelope::read_public_key(&o.key_path)?;
+        let body = kernel::envelope::open_envelope(&bytes, &key)
+            .map_err(|e| anyhow::anyhow!("REJECTED: {e}"))?;
+        progress.line(&format!(
+            "VERIFIED by the kernel; re-checking the validated residual{} …",
+            if options.stride_cache.is_some() {
+                " (enclosures from the stride cache where it has them)"
+            } else {
+                " (every box integrated again)"
+            }
+        ));
+        use crate::biped::validated::Source;
+        let cache = options.stride_cache.clone().map(crate::fit::Cache::new);
+        let source = match &cache {
+            None => Source::Integrate,
+            Some(c) if options.cache_only => Source::CacheOnly(c),
+            Some(c) => Source::Cached(c),
+        };
+        let line = |l: &str| progress.line(l);
+        Some(
+            crate::biped::validated::recheck(&body, source, &line)
+                .map_err(|e| anyhow::anyhow!("RECHECK FAILED: {e}"))?,
+        )
+    } else {
+        None
+    };
     Ok(VerifyReport {
         certificate: options.cert.clone(),
         public_key: o.key_path,
         pinned_key: o.pinned,
         key_id: o.key_id,
         claims: Claims::of(&o.verified.claims),
-        statement: o.verified.claims.statement(),
+        statement: o.verified.claims.statement_with(!validated.is_null()),
+        validated_bound,
+        recheck,
     })
 }
 
 impl fmt::Display for VerifyReport {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         writeln!(f, "VERIFIED (key id {})", self.key_id)?;
-        writeln!(f, "{}", self.statement)
+        writeln!(f, "{}", self.statement)?;
+        if let Some(e) = &self.validated_bound {
+            writeln!(
+                f,
+                "The residual e ≥ {e} rests on the certificate's `validated` section ({}); \
+                 `verify --recheck-residual` re-derives it.",
+                crate::biped::validated::LABEL
+            )?;
+        }
+        if let Some(r) = &self.recheck {
+            writeln!(
+                f,
+                "RECHECKED the validated residual: bound {} (≈ {:.3e}) holds on every box:",
+                r.bound,
+                crate::rational::to_f64(
+                    &crate::rational::parse_rational(&r.bound).unwrap_or_default()
+                )
+            )?;
+            for g in &r.gaits {
+                writeln!(
+                    f,
+                    "  {}: {} boxes tile the region, the basin inside it; largest bound stated {:.3e}, recomputed {:.3e} ({} from the stride cache, {:.1} s)",
+                    g.name, g.boxes, g.stated, g.recomputed, g.from_cache, g.seconds
+                )?;
+            }
+        }
+        Ok(())
     }
 }
 
