@@ -10,6 +10,9 @@
 //!   map's upper bound: the enclosure flags it.
 //!
 //! One validated stride takes ~50 s (release, two cores); both checks share it.
+//!
+//! `mod validated_certificate`: the validated certificate (`certify --validated-region`) verified,
+//! its `validated` section re-derived from committed enclosures, and tampered sections refused.
 
 #[allow(dead_code)]
 mod common;
@@ -116,4 +119,287 @@ fn a_validated_stride_contains_the_float_strides_and_flags_a_wrong_fit() {
         bad.lower,
         right.upper
     );
+}
+
+/// The validated certificate (`certificates/biped3d-validated.json`, `certify --gaits G0,G1
+/// --validated-region 1.2e-2`): the kernel accepts it with the validated residual spent in its
+/// force budget, and `verify --recheck-residual` re-derives the `validated` section — here from
+/// the committed enclosures (`tests/data/stride-cache`, cache only: the integration itself is
+/// ~20 min per box, which the README's run measures) — and refuses every tampered section.
+mod validated_certificate {
+    use safeswitch::biped::validated::{LABEL, Source, recheck};
+    use safeswitch::fit::Cache;
+    use safeswitch::jobs::{self, verify::VerifyOptions};
+    use serde_json::{Value, json};
+    use std::process::Command;
+    use std::sync::Mutex;
+
+    const CERT: &str = "certificates/biped3d-validated.json";
+    const PUB: &str = "certificates/biped3d-validated.pub";
+    const CACHE: &str = "tests/data/stride-cache";
+
+    struct Quiet;
+    impl jobs::Progress for Quiet {
+        fn line(&self, _: &str) {}
+    }
+
+    fn body() -> Value {
+        let bytes = std::fs::read(CERT).unwrap();
+        let key = safeswitch::cert::envelope::read_public_key(std::path::Path::new(PUB)).unwrap();
+        safeswitch_kernel::envelope::open_envelope(&bytes, &key).unwrap()
+    }
+
+    fn cache() -> Cache {
+        Cache::new(CACHE.into())
+    }
+
+    fn q(s: &Value) -> num_rational::BigRational {
+        safeswitch::rational::parse_rational(s.as_str().unwrap()).unwrap()
+    }
+
+    #[test]
+    fn the_kernel_accepts_the_validated_certificate_and_the_statement_says_where_e_comes_from() {
+        let r = jobs::verify::verify(
+            &VerifyOptions {
+                cert: CERT.into(),
+                pubkey: Some(PUB.into()),
+                ..Default::default()
+            },
+            &Quiet,
+        )
+        .unwrap();
+        assert_eq!(r.claims.names, ["G0", "G1"]);
+        let b = body();
+        let v = &b["validated"];
+        assert_eq!(v["label"], LABEL);
+        // the force budget spends the validated bound, with no separate shift (the bound is
+        // against the certified maps themselves), and the kernel checked e + h + β(F̄) ≤ δ
+        let f = r.claims.force.as_ref().expect("a force class");
+        assert!(q(&json!(f.residual)) >= q(&v["bound"]));
+        assert_eq!(f.shift, "0");
+        assert!(f.bound_newtons > 0.0);
+        assert!(
+            r.statement.contains("e from validated numerics"),
+            "{}",
+            r.statement
+        );
+        assert_eq!(r.validated_bound.as_deref(), v["bound"].as_str());
+        assert!(r.to_string().contains("verify --recheck-residual"));
+        // the bound is far below the empirical e_p of the built-in certificate's fits, and every
+        // box bound is at most it
+        let e = safeswitch::rational::to_f64(&q(&v["bound"]));
+        assert!(e > 0.0 && e < 2e-4, "e^valid {e}");
+        for g in v["gaits"].as_array().unwrap() {
+            assert_eq!(g["boxes"].as_array().unwrap().len(), 4);
+        }
+    }
+
+    #[test]
+    fn the_section_rechecks_from_the_committed_enclosures() {
+        let c = cache();
+        let lines = Mutex::new(Vec::<String>::new());
+        let log = |l: &str| lines.lock().unwrap().push(l.to_string());
+        let r = recheck(&body(), Source::CacheOnly(&c), &log).unwrap();
+        assert_eq!(r.gaits.len(), 2);
+        let b = body();
+        for (g, s) in r
+            .gaits
+            .iter()
+            .zip(b["validated"]["gaits"].as_array().unwrap())
+        {
+            assert_eq!(g.boxes, 4);
+            assert_eq!(g.from_cache, 4);
+            // the residual is recomputed from the enclosures exactly as certify computed it
+            let stated: f64 = s["bound"].as_str().unwrap().parse().unwrap();
+            assert_eq!(g.recomputed, stated, "{}", g.name);
+            assert_eq!(g.stated, stated);
+        }
+        assert_eq!(lines.into_inner().unwrap().len(), 8, "one line per box");
+    }
+
+    /// `recheck` on the body changed by `edit` must fail with a message containing `why`.
+    fn refused(edit: impl Fn(&mut Value), why: &str) {
+        let mut b = body();
+        edit(&mut b);
+        let c = cache();
+        let e = recheck(&b, Source::CacheOnly(&c), &|_| {}).unwrap_err();
+        assert!(e.contains(why), "expected {why:?} in: {e}");
+    }
+
+    #[test]
+    fn a_tampered_section_is_refused_naming_what_is_wrong() {
+        // a box dropped: the rest no longer tile the region
+        refused(
+            |b| {
+                b["validated"]["gaits"][0]["boxes"]
+                    .as_array_mut()
+                    .unwrap()
+                    .pop();
+            },
+            "do not tile",
+        );
+        // the region claimed larger than the boxes cover
+        refused(
+            |b| {
+                let hi = &mut b["validated"]["gaits"][1]["region"][0][1];
+                let x: f64 = hi.as_str().unwrap().parse().unwrap();
+                *hi = json!(format!("{}", x + 1e-3));
+            },
+            "do not tile",
+        );
+        // a basin level larger than fits inside the validated region
+        refused(
+            |b| b["primitives"][0]["level"] = json!("1/1000"),
+            "is not inside the validated region",
+        );
+        // the section's bound lowered below the boxes' bounds
+        refused(
+            |b| b["validated"]["bound"] = json!("1/1000000000"),
+            "exceeds the section's bound",
+        );
+        // every stated bound lowered consistently: the recomputation catches the lie
+        refused(
+            |b| {
+                let v = &mut b["validated"];
+                v["bound"] = json!("1/100000000");
+                for g in v["gaits"].as_array_mut().unwrap() {
+                    for x in g["boxes"].as_array_mut().unwrap() {
+                        x["bound"] = json!("1e-9");
+                    }
+                }
+            },
+            "the recomputed bound",
+        );
+        // the force budget spending less than the bound
+        refused(
+            |b| b["disturbance"]["force"]["residual"] = json!("1/1000000000"),
+            "spends e",
+        );
+        // enclosures of other true maps
+        refused(
+            |b| b["validated"]["model_sha256"] = json!("00"),
+            "not the built-in biped's",
+        );
+        refused(|b| b["validated"]["label"] = json!("proved"), "label");
+        // the settings changed: the enclosures are of other boxes' integration (not in the cache)
+        refused(
+            |b| b["validated"]["settings"]["centre_tol"] = json!("1e-10"),
+            "no enclosure of the box",
+        );
+        // no section at all
+        refused(
+            |b| {
+                b.as_object_mut().unwrap().remove("validated");
+            },
+            "no validated section",
+        );
+    }
+
+    #[test]
+    fn a_wrong_fit_is_flagged_by_the_recomputed_residual() {
+        // the negative control of issue 15 at the certificate's level: move the constant term of
+        // G0's first component by 10⁻⁴ (the stated bounds unchanged): the residual recomputed from
+        // the true map's enclosures exceeds the section's bound
+        refused(
+            |b| {
+                let terms = b["primitives"][0]["map"][0].as_array_mut().unwrap();
+                let t = terms
+                    .iter_mut()
+                    .find(|t| t["e"] == json!([0, 0]))
+                    .expect("a constant term");
+                let c = q(&t["c"]) + num_rational::BigRational::new(1.into(), 10_000.into());
+                t["c"] = json!(c.to_string());
+            },
+            "the recomputed bound",
+        );
+    }
+
+    #[test]
+    fn the_cli_rechecks_and_fails_without_the_enclosures() {
+        let bin = env!("CARGO_BIN_EXE_safeswitch");
+        let recheck = |cache: &std::path::Path| {
+            Command::new(bin)
+                .args([
+                    "verify",
+                    "--cert",
+                    CERT,
+                    "--pubkey",
+                    PUB,
+                    "--recheck-residual",
+                ])
+                .arg("--stride-cache")
+                .arg(cache)
+                .arg("--cache-only")
+                .output()
+                .unwrap()
+        };
+        let o = recheck(std::path::Path::new(CACHE));
+        let out = String::from_utf8_lossy(&o.stdout);
+        assert!(
+            o.status.success(),
+            "{out}\n{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        assert!(out.contains("RECHECKED the validated residual"), "{out}");
+        assert!(out.contains("G0: 4 boxes tile the region"), "{out}");
+        let empty = std::env::temp_dir().join(format!("safeswitch-empty-{}", std::process::id()));
+        std::fs::create_dir_all(&empty).unwrap();
+        let o = recheck(&empty);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success());
+        assert!(
+            err.contains("RECHECK FAILED") && err.contains("no enclosure of the box"),
+            "{err}"
+        );
+        // a certificate without the section: --recheck-residual says so and fails
+        let o = Command::new(bin)
+            .args([
+                "verify",
+                "--cert",
+                "certificates/biped3d.json",
+                "--pubkey",
+                "certificates/biped3d.pub",
+                "--recheck-residual",
+            ])
+            .output()
+            .unwrap();
+        assert!(!o.status.success());
+        assert!(String::from_utf8_lossy(&o.stderr).contains("no validated section"));
+        std::fs::remove_dir_all(&empty).ok();
+    }
+
+    #[test]
+    fn bad_gait_names_and_widths_are_refused_before_any_sampling() {
+        let bin = env!("CARGO_BIN_EXE_safeswitch");
+        let out = std::env::temp_dir().join(format!("safeswitch-bad-{}.json", std::process::id()));
+        for (args, why) in [
+            (vec!["--gaits", "G0,G9"], "no built-in gait \"G9\""),
+            (vec!["--gaits", "G1,G1"], "\"G1\" named twice"),
+            (vec!["--validated-region", "0"], "a half-width in (0, 0.05]"),
+            (
+                vec!["--validated-region", "-1e-2"],
+                "a half-width in (0, 0.05]",
+            ),
+            (
+                vec!["--validated-region", "NaN"],
+                "a half-width in (0, 0.05]",
+            ),
+            (
+                vec!["--validated-region", "0.2"],
+                "a half-width in (0, 0.05]",
+            ),
+        ] {
+            let o = Command::new(bin)
+                .arg("certify")
+                .args(&args)
+                .arg("--out")
+                .arg(&out)
+                .output()
+                .unwrap();
+            let err = String::from_utf8_lossy(&o.stderr);
+            assert!(!o.status.success(), "{args:?}");
+            assert!(err.contains(why), "{args:?}: {err}");
+            assert!(!out.exists(), "nothing written for {args:?}");
+        }
+    }
 }

@@ -76,7 +76,12 @@ pub struct CertifyOptions {
     /// per gait; cached per box, so an interrupted run resumes), and spend the proven bound
     /// e^valid in the force budget instead of the empirical e_p. The certificate gets a
     /// `validated` section (not re-checked by the kernel; `verify --recheck-residual`).
-    #[arg(long, conflicts_with = "library", value_name = "W")]
+    #[arg(
+        long,
+        conflicts_with = "library",
+        value_name = "W",
+        allow_hyphen_values = true
+    )]
     pub validated_region: Option<f64>,
 }
 
@@ -564,7 +569,15 @@ fn build_biped_library(
     if let Some(d) = &options.decay {
         settings.decay = Some(d.to_string());
     }
-    let lib = build(&biped, &file, &gaits, &settings, Some(&cache)).map_err(anyhow::Error::msg)?;
+    let lib = build(&biped, &file, &gaits, &settings, Some(&cache)).map_err(|e| match options
+        .validated_region
+    {
+        Some(w) => anyhow::anyhow!(
+            "{e}\n(with --validated-region {w}: every basin lies in its gait's box z* ± {w}; a larger W, \
+             or fewer --gaits with closer fixed points — G0,G1 certify at 1.2e-2 — may certify)"
+        ),
+        None => anyhow::Error::msg(e),
+    })?;
     let seconds = t.elapsed().as_secs_f64();
     let hits = lib.evidence.iter().filter(|e| e.samples_from_cache).count();
     progress.line(&format!(
