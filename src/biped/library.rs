@@ -182,11 +182,15 @@ pub fn model_hash(gait_file: &GaitFile, settings: &BipedLibrarySettings) -> Stri
 }
 
 /// The sampling settings of `certify --validated-region w`: each gait sampled and fitted on the
-/// box z* ± w (the region its validated cover encloses), no region growth, and fits of degree
-/// ≤ 3 (a degree-5 fit on a box 10⁻² wide has coefficients ~w⁻⁵ the SoS solver cannot handle).
+/// box z* ± w(1 − 10⁻⁶), a hair inside the region its validated cover encloses (the cover is
+/// centred on the gait file's float fixed point, the basin on the certificate's rational one,
+/// up to 10⁻¹² apart, and a basin may reach its box's edge exactly), no region growth, and fits
+/// of degree ≤ 3 (a degree-5 fit on a box 10⁻² wide has coefficients ~w⁻⁵ the SoS solver
+/// cannot handle).
 pub fn validated_region_settings(w: f64) -> BipedLibrarySettings {
+    let inside = w * (1.0 - 1e-6);
     BipedLibrarySettings {
-        half_width: [w, w],
+        half_width: [inside, inside],
         growth_steps: 0,
         max_degree: 3,
         ..BipedLibrarySettings::default()
