@@ -9,7 +9,7 @@
 //! that its value at z* moves by 10⁻⁴ (a wrong fit the bound must flag).
 //!
 //! With a 9th argument `w > 0` it instead covers the region z* ± w with boxes of radius ≤ r
-//! (`biped::validated::cover_gait`, the cover `certify --validated-region` runs: split down to
+//! (`biped::validated::cover_gait`, the cover `certify --validated-region` runs, K = 6 only: split down to
 //! r/8 where the bound exceeds the target, the 10th argument, default the certificate's
 //! empirical e_p) and prints each box's proven residual and the cover's bound `e_p^valid`:
 //! `… <gait> <r> <K> <h_max> <tol> <taylor_jacobian> <centred> 0 <w> [target]`.

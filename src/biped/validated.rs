@@ -40,7 +40,8 @@ pub struct ValidatedSettings {
     pub radius: f64,
     /// Boxes are not split below this half-width.
     pub min_radius: f64,
-    /// Taylor-model degree K (5 or 6).
+    /// Taylor-model degree K: 6, the one degree compiled into the library (each degree is a
+    /// whole stride monomorphised, ~30 s of every release build; the README's budget).
     pub degree: usize,
     /// The integrator's step bound and the Taylor centre's tolerance.
     pub h_max: f64,
@@ -77,9 +78,9 @@ impl ValidatedSettings {
                 "validated settings {self:?}: widths, radii, step and tolerance must be finite and positive"
             ));
         }
-        if !(5..=6).contains(&self.degree) {
+        if self.degree != 6 {
             return Err(format!(
-                "validated settings: Taylor-model degree {} (5 or 6)",
+                "validated settings: Taylor-model degree {} (the library's covers are degree 6)",
                 self.degree
             ));
         }
@@ -202,20 +203,22 @@ pub fn box_bound(
         Source::Cached(c) => Some(c),
         Source::CacheOnly(c) => {
             return match s.degree {
-                5 => from_cache_only::<5>(vg, map, &opts, z, c),
                 6 => from_cache_only::<6>(vg, map, &opts, z, c),
-                k => Err(format!("Taylor-model degree {k} (5 or 6)")),
+                k => Err(format!(
+                    "Taylor-model degree {k} (the library's covers are degree 6)"
+                )),
             };
         }
     };
     let res = match s.degree {
-        5 => vg
-            .stride_models_cached::<5>(z, &opts, cache)
-            .map(|(m, hit)| (map.residual_models(&m), hit)),
         6 => vg
             .stride_models_cached::<6>(z, &opts, cache)
             .map(|(m, hit)| (map.residual_models(&m), hit)),
-        k => return Err(format!("Taylor-model degree {k} (5 or 6)")),
+        k => {
+            return Err(format!(
+                "Taylor-model degree {k} (the library's covers are degree 6)"
+            ));
+        }
     };
     match res {
         Ok((r, hit)) => residual_of(r, hit),
