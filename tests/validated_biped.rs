@@ -1,15 +1,14 @@
-//! Issue 15 on the biped itself: a validated enclosure of the restricted Poincaré map ρ_p
+//! Issue 15 on the biped itself: validated enclosures of the restricted Poincaré map ρ_p
 //! (impact, relabelling, event controller, correction, zero dynamics to the touchdown, twice;
-//! `src/interval/biped.rs`) over a small box of z at a gait's fixed point.
+//! `src/interval/biped.rs`) over small boxes of z — the degree-6 whole-stride Taylor models the
+//! validated certificate rests on, committed in `tests/data/stride-cache` (each ~15 min to
+//! integrate, which the README's runs measure; here they are loaded).
 //!
-//! * The enclosure contains the float model's strides from 100 points of the box (a 10 × 10
-//!   grid, corners included), and it is narrow (a stated bound on its width).
-//! * Negative control: the reference certificate's map for the gait has a proven residual
-//!   below the empirical e_p; the same map with one coefficient changed by 1e-4/|z*₀| (so that
-//!   its value at z* moves by 1e-4) gets a proven residual *lower* bound above the correct
-//!   map's upper bound: the enclosure flags it.
-//!
-//! One validated stride takes ~50 s (release, two cores); both checks share it.
+//! * An enclosure contains the float model's strides from 100 points of its box (a 10 × 10
+//!   grid, corners included), well inside.
+//! * Negative control: the certificate's map for the gait has the stated proven residual on
+//!   the box; the same map with one coefficient changed by 1e-4/|z*₀| (so that its value at z*
+//!   moves by 1e-4) gets a proven residual *lower* bound above the correct map's upper bound.
 //!
 //! `mod validated_certificate`: the validated certificate (`certify --validated-region`) verified,
 //! its `validated` section re-derived from committed enclosures, and tampered sections refused.
@@ -19,100 +18,120 @@ mod common;
 
 use num_rational::BigRational;
 use safeswitch::biped::{Biped, ConstantForce, GaitFile, StepOptions, stride};
-use safeswitch::interval::biped::{RationalMap, ValidatedGait};
-use safeswitch::interval::{FlowOptions, Interval};
+use safeswitch::interval::Interval;
+use safeswitch::interval::biped::RationalMap;
 use std::path::Path;
 
+/// Must-show 3 on the enclosures the validated certificate rests on: one of G0's committed
+/// degree-6 whole-stride enclosures (a box of half-width 6·10⁻³, shrunk from the region
+/// z*₀ ± 1.2·10⁻² by the cover's 2 × 2 tiling) contains the float strides from a 10 × 10 grid
+/// of it (corners included), well inside, with the float step durations inside the enclosed
+/// ones; and on that box a map with one coefficient moved by 10⁻⁴/|z*₀| gets a proven residual
+/// above the certified map's bound. (The older affine-Lohner stride of sessions 9–11,
+/// `ValidatedGait::stride`, ~50 s per box, is measured by `examples/validated_stride.rs`; the
+/// certificate does not use it.)
 #[test]
-fn a_validated_stride_contains_the_float_strides_and_flags_a_wrong_fit() {
+fn a_committed_enclosure_contains_the_float_strides_and_flags_a_wrong_fit() {
+    use safeswitch::biped::validated::{cached_enclosure, read_settings, validated_gait};
+    use safeswitch::fit::Cache;
     let biped = Biped::builtin();
     let (_, gaits) = GaitFile::builtin().gaits(&biped).unwrap();
     let g = &gaits[0];
-    let vg = ValidatedGait::new(&biped, &g.steps).unwrap();
-    let r = 1e-6;
-    let zs = g.fixed_point;
-    let z = [Interval::centered(zs[0], r), Interval::centered(zs[1], r)];
-    let opts = FlowOptions {
-        h_init: 1.0 / 256.0,
-        h_max: 1.0 / 256.0,
-        centre_tol: 1e-10,
-        ..FlowOptions::default()
+    let payload = common::payload(Path::new("certificates/biped3d-validated.json"));
+    let section = &payload["validated"];
+    let s = read_settings(&section["settings"]).unwrap();
+    assert_eq!(section["gaits"][0]["name"], g.name.as_str());
+    let zb = |k: usize, i: usize| -> f64 {
+        section["gaits"][0]["boxes"][0]["z"][k][i]
+            .as_str()
+            .unwrap()
+            .parse()
+            .unwrap()
     };
-    let b = vg.stride(z, &opts).expect("a validated stride of G0");
-    // narrow: measured 2.2e-5 × 1.7e-5 (README, θ-parametrised); the float stride's own error
-    // is ~1e-10
+    let z = [
+        Interval::new(zb(0, 0), zb(0, 1)),
+        Interval::new(zb(1, 0), zb(1, 1)),
+    ];
+    assert!((z[0].rad() - 6e-3).abs() < 1e-9 && (z[1].rad() - 6e-3).abs() < 1e-9);
+    let vg = validated_gait(&biped, g, &s).unwrap();
+    let m = cached_enclosure(&vg, &s, z, &Cache::new("tests/data/stride-cache".into()))
+        .expect("the committed enclosure of G0's first box");
+    assert_eq!(m.z, z);
+    let hull = m.hull();
+    // measured: hull widths ~2.5e-3 (the image of a box 1.2e-2 wide under a contraction)
     assert!(
-        b.hull[0].width() < 1e-4 && b.hull[1].width() < 1e-4,
-        "hull {:?}",
-        b.hull
-    );
-    // each step: 0.547 rad of θ in ≈ 0.35 s (the float strides' durations are checked below)
-    assert!(b.lengths.iter().all(|d| d.lo() > 0.2 && d.hi() < 1.0));
-    assert!(
-        // first-order quadrature of dt/dθ = 1/θ̇ per step: measured widths 9e-4, 8e-4 s
-        b.durations.iter().all(|d| d.lo() > 0.1 && d.width() < 3e-3),
-        "durations {:?}",
-        b.durations
+        hull[0].width() < 1e-2 && hull[1].width() < 1e-2,
+        "hull {hull:?}"
     );
     let mut worst = 0.0f64;
-    let grid = b.grid(10);
-    assert_eq!(grid.len(), 100);
-    assert!(grid.contains(&[z[0].lo(), z[1].lo()]) && grid.contains(&[z[0].hi(), z[1].hi()]));
-    for zz in grid {
-        let f = stride(
-            &biped,
-            &g.steps,
-            zz,
-            &ConstantForce::default(),
-            &StepOptions::default(),
-        )
-        .unwrap();
-        for c in 0..2 {
-            let e = b.at(zz)[c];
-            assert!(
-                e.contains(f.z[c]),
-                "float stride from {zz:?}: component {c} = {} outside {e:?}",
-                f.z[c]
-            );
-            assert!(b.hull[c].contains(f.z[c]));
-            worst = worst.max((f.z[c] - e.mid()).abs() / e.rad());
-        }
-        for (k, d) in b.durations.iter().enumerate() {
-            // the float event time's own error is ~1e-10 s
-            assert!(
-                d.inflate(1e-8).contains(f.steps[k].duration),
-                "step {k} duration {} outside {d:?}",
-                f.steps[k].duration
-            );
+    let n = 10;
+    let mut corners = 0;
+    for i in 0..n {
+        for j in 0..n {
+            let t = |k: usize, u: usize| {
+                if u == n - 1 {
+                    z[k].hi()
+                } else {
+                    z[k].lo() + (z[k].hi() - z[k].lo()) * u as f64 / (n - 1) as f64
+                }
+            };
+            let zz = [t(0, i), t(1, j)];
+            assert!(z[0].contains(zz[0]) && z[1].contains(zz[1]));
+            if (i == 0 || i == n - 1) && (j == 0 || j == n - 1) {
+                corners += 1;
+            }
+            let f = stride(
+                &biped,
+                &g.steps,
+                zz,
+                &ConstantForce::default(),
+                &StepOptions::default(),
+            )
+            .unwrap();
+            let e = m.at(zz);
+            for c in 0..2 {
+                assert!(
+                    e[c].contains(f.z[c]) && hull[c].contains(f.z[c]),
+                    "float stride from {zz:?}: component {c} = {} outside {:?}",
+                    f.z[c],
+                    e[c]
+                );
+                worst = worst.max((f.z[c] - e[c].mid()).abs() / e[c].rad());
+            }
+            for (k, d) in m.durations.iter().enumerate() {
+                // the float event time's own error is ~1e-10 s
+                assert!(
+                    d.inflate(1e-8).contains(f.steps[k].duration),
+                    "step {k} duration {} outside {d:?}",
+                    f.steps[k].duration
+                );
+            }
         }
     }
+    assert_eq!(corners, 4);
     // the float strides are well inside, not at the edge by luck
     assert!(worst < 0.5, "worst |float − centre| / radius = {worst}");
 
-    // the reference certificate's map for G0
-    let payload = common::payload(Path::new("certificates/biped3d.json"));
+    // the certificate's map of G0 on this box, and one coefficient wrong: the linear z0 term
     let map = RationalMap::from_json(&payload["primitives"][0]["map"]).unwrap();
-    let ep: f64 = payload["evidence"]["gaits"][0]["fit"]["residual_bound"]
+    let right = map.residual_models(&m).unwrap();
+    let stated: f64 = section["gaits"][0]["boxes"][0]["bound"]
         .as_str()
         .unwrap()
         .parse()
         .unwrap();
-    let right = map.residual(&b).unwrap();
-    assert!(
-        right.upper < ep,
-        "validated {} vs empirical {ep}",
-        right.upper
+    assert_eq!(
+        right.upper, stated,
+        "the recomputed box bound is the stated one"
     );
-    assert!(right.upper < 1e-4, "{right:?}");
-    // one coefficient wrong: the linear z0 term of the first component
     let mut wrong = map.clone();
-    let delta = BigRational::from_float(1e-4 / zs[0].abs()).unwrap();
+    let delta = BigRational::from_float(1e-4 / g.fixed_point[0].abs()).unwrap();
     let term = wrong.terms[0]
         .iter_mut()
         .find(|(_, e)| *e == [1, 0])
         .expect("a linear term");
     term.0 += delta;
-    let bad = wrong.residual(&b).unwrap();
+    let bad = wrong.residual_models(&m).unwrap();
     assert!(
         bad.lower > right.upper && bad.lower > 5e-5,
         "wrong coefficient: proven residual ≥ {} vs correct ≤ {}",

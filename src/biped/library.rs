@@ -393,13 +393,20 @@ fn basin_states(b: &crate::basin::Basin, count: usize) -> Vec<[f64; 2]> {
     out
 }
 
-/// A short rational a little above a non-negative float (within 2·10⁻⁶ relative).
-fn rational_above(x: f64) -> BigRational {
-    let x = crate::rational::exact_from_f64(x.max(0.0))
-        .unwrap_or_else(|| BigRational::from_integer(0.into()));
-    let lo = &x * BigRational::new(BigInt::from(1_000_001), BigInt::from(1_000_000));
-    let hi = &x * BigRational::new(BigInt::from(1_000_002), BigInt::from(1_000_000));
-    crate::rational::simplest_in_interval(&lo, &hi)
+/// The simplest rational in `[x(1 + 10⁻⁶), x(1 + 2·10⁻⁶)]`: a short exact number above a
+/// non-negative float bound (within 2·10⁻⁶ relative), how the producer states the residual,
+/// the shift, the force gains and the validated bound. NaN, infinities and negatives are
+/// refused (a NaN residual must not become a zero one).
+pub(crate) fn rational_above(x: f64) -> Result<BigRational, String> {
+    use num_traits::Signed;
+    let x_q =
+        crate::rational::exact_from_f64(x).ok_or_else(|| format!("{x} is not a finite number"))?;
+    if x_q.is_negative() {
+        return Err(format!("{x} is negative"));
+    }
+    let lo = &x_q * BigRational::new(BigInt::from(1_000_001), BigInt::from(1_000_000));
+    let hi = &x_q * BigRational::new(BigInt::from(1_000_002), BigInt::from(1_000_000));
+    Ok(crate::rational::simplest_in_interval(&lo, &hi))
 }
 
 /// Measures each gait's force gain on its certified basin, spends what the fit residual
@@ -469,7 +476,7 @@ impl BipedLibrary {
             .iter()
             .map(|e| e.fixed_point_shift)
             .fold(0.0, f64::max);
-        self.force_budget_spending(delta, rational_above(e), rational_above(h))
+        self.force_budget_spending(delta, rational_above(e).ok()?, rational_above(h).ok()?)
     }
 
     /// The force budget for margin `delta` with the residual `eq` and shift `hq` given (a
@@ -491,7 +498,7 @@ impl BipedLibrary {
             .iter()
             .map(|g| g.probe)
             .fold(f64::INFINITY, f64::min);
-        let (g1q, g2q) = (rational_above(g1), rational_above(g2));
+        let (g1q, g2q) = (rational_above(g1).ok()?, rational_above(g2).ok()?);
         let left = delta - &eq - &hq;
         use num_traits::Signed;
         if !left.is_positive() || g1 <= 0.0 {
@@ -629,5 +636,23 @@ impl BipedLibrary {
                 format!("the fit residual bound is {:.2}× δ: the certificate covers the fitted maps, and the true maps only as far as the residual evidence is pessimistic", m.residual_share)
             },
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rationals_above_are_above_close_and_refuse_what_is_not_a_bound() {
+        for x in [0.0, 5.29e-5, 7.269e-5, 1.0 / 3.0, 2.5e-9, 1.9e-3, 1.77] {
+            let r = rational_above(x).unwrap();
+            let e = BigRational::from_float(x).unwrap();
+            assert!(r >= e, "{x}");
+            assert!(crate::rational::to_f64(&(r - e)) <= 2e-6 * x, "{x}");
+        }
+        for bad in [-1e-9, f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            assert!(rational_above(bad).is_err(), "{bad}");
+        }
     }
 }

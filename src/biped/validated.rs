@@ -21,7 +21,6 @@ use crate::fit::Cache;
 use crate::interval::biped::{RationalMap, ValidatedGait};
 use crate::interval::cover::{CoverOptions, cover};
 use crate::interval::{FlowOptions, Interval};
-use num_bigint::BigInt;
 use num_rational::BigRational;
 use num_traits::{Signed, Zero};
 use serde::{Deserialize, Serialize};
@@ -147,27 +146,29 @@ pub enum Source<'c> {
     CacheOnly(&'c Cache),
 }
 
-fn from_cache_only<const K: usize>(
+/// The committed or cached degree-6 enclosure of the stride over the box `z` (the key as
+/// [`box_bound`] stores it); a missing or damaged entry is an error naming the box.
+pub fn cached_enclosure(
     vg: &ValidatedGait,
-    map: &RationalMap,
-    opts: &FlowOptions,
+    s: &ValidatedSettings,
     z: [Interval; 2],
     cache: &Cache,
-) -> Result<(f64, bool), String> {
+) -> Result<Box<crate::interval::biped::ModelStride<6>>, String> {
     use crate::interval::biped::stride_cache::{Lookup, key, load};
+    s.check()?;
     let k = key(
         vg.biped,
         vg.gait,
-        K,
-        opts,
+        6,
+        &s.flow_options(),
         vg.taylor_order,
         vg.taylor_jacobian,
         vg.centred_orders,
         vg.theta_param,
         z,
     );
-    match load::<K>(cache, &k, z) {
-        Lookup::Hit(m) => residual_of(map.residual_models(&m), true),
+    match load::<6>(cache, &k, z) {
+        Lookup::Hit(m) => Ok(m),
         Lookup::Miss => Err(format!(
             "no enclosure of the box {} × {} in the stride cache {}",
             z[0],
@@ -202,12 +203,8 @@ pub fn box_bound(
         Source::Integrate => None,
         Source::Cached(c) => Some(c),
         Source::CacheOnly(c) => {
-            return match s.degree {
-                6 => from_cache_only::<6>(vg, map, &opts, z, c),
-                k => Err(format!(
-                    "Taylor-model degree {k} (the library's covers are degree 6)"
-                )),
-            };
+            let m = cached_enclosure(vg, s, z, c)?;
+            return residual_of(map.residual_models(&m), true);
         }
     };
     let res = match s.degree {
@@ -406,19 +403,6 @@ pub fn tiles_region(boxes: &[BoxBound], region: &[[f64; 2]; 2]) -> Result<bool, 
     Ok(total == area(&r))
 }
 
-/// The smallest "p/q" with few digits at or above `x ≥ 0` (rounded up from the float's exact
-/// value, so it is ≥ `x`).
-pub fn rational_above(x: f64) -> Result<BigRational, String> {
-    let q = exact(x)?;
-    if q.is_negative() {
-        return Err(format!("{x} is negative"));
-    }
-    // 10 significant digits, rounded up
-    let scale = BigInt::from(10u32).pow(10 + (-x.log10().floor()).max(0.0) as u32);
-    let num = (&q * BigRational::from_integer(scale.clone())).ceil();
-    Ok(num / BigRational::from_integer(scale))
-}
-
 /// The certificate section from the covers (`bound` is a rational ≥ every box bound).
 pub fn section(
     gait_file: &GaitFile,
@@ -426,7 +410,7 @@ pub fn section(
     covers: &[GaitCover],
 ) -> Result<(Value, BigRational), String> {
     let e = covers.iter().map(|c| c.bound).fold(0.0, f64::max);
-    let eq = rational_above(e)?;
+    let eq = super::library::rational_above(e)?;
     let v = json!({
         "label": LABEL,
         "claim": "for every gait p and every z in its region: the Euclidean norm |ρ_p(z) − map_p(z)| ≤ bound, where ρ_p is the true zero-dynamics stride map of the model (model_sha256) without force and map_p the certificate's map of p; each gait's basin {V_p ≤ c_p} lies inside its region",
@@ -728,6 +712,7 @@ pub fn recheck(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use num_bigint::BigInt;
 
     fn q(n: i64, d: i64) -> BigRational {
         BigRational::new(BigInt::from(n), BigInt::from(d))
@@ -789,18 +774,6 @@ mod tests {
         let mut wide = r;
         wide[1][1] = wide[1][1].next_up();
         assert!(!tiles_region(&boxes, &wide).unwrap());
-    }
-
-    #[test]
-    fn rationals_above_are_above_and_close() {
-        for x in [0.0, 5.29e-5, 7.269e-5, 1.0 / 3.0, 2.5e-9, 1.9e-3] {
-            let r = rational_above(x).unwrap();
-            let e = BigRational::from_float(x).unwrap();
-            assert!(r >= e, "{x}");
-            assert!(crate::rational::to_f64(&(r - e)) <= 1e-10 * x.max(1e-300) + 1e-300);
-        }
-        assert!(rational_above(-1e-9).is_err());
-        assert!(rational_above(f64::NAN).is_err());
     }
 
     #[test]
