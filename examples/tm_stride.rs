@@ -28,7 +28,7 @@ fn report<const K: usize>(
     z: [Interval; 2],
     opts: &FlowOptions,
     n: usize,
-    check: &dyn Fn([f64; 2]) -> [f64; 2],
+    check: &dyn Fn([f64; 2], [f64; 2]) -> [f64; 2],
     map: Option<&(RationalMap, f64)>,
 ) {
     let t = Instant::now();
@@ -69,17 +69,32 @@ fn report<const K: usize>(
         for j in 0..n {
             let p = [at(0, i), at(1, j)];
             let e = s.at(p);
-            let f = check(p);
-            for c in 0..2 {
-                widest = widest.max(e[c].width());
-                if e[c].contains(f[c]) {
-                    worst = worst.max((f[c] - e[c].mid()).abs() / e[c].rad());
-                } else {
-                    missed += 1;
-                    println!(
-                        "  float stride at {p:?}: component {c} = {} outside {}",
-                        f[c], e[c]
-                    );
+            // with a force bound: constant forces of magnitude F̄ in 8 directions (the
+            // enclosure holds every history), and none
+            let forces: Vec<[f64; 2]> = if vg.force_bound > 0.0 {
+                (0..=8)
+                    .map(|k| {
+                        let a = std::f64::consts::FRAC_PI_4 * k as f64;
+                        let m = if k == 8 { 0.0 } else { vg.force_bound };
+                        [m * a.cos(), m * a.sin()]
+                    })
+                    .collect()
+            } else {
+                vec![[0.0, 0.0]]
+            };
+            for force in forces {
+                let f = check(p, force);
+                for c in 0..2 {
+                    widest = widest.max(e[c].width());
+                    if e[c].contains(f[c]) {
+                        worst = worst.max((f[c] - e[c].mid()).abs() / e[c].rad());
+                    } else {
+                        missed += 1;
+                        println!(
+                            "  float stride at {p:?} (force {force:?}): component {c} = {} outside {}",
+                            f[c], e[c]
+                        );
+                    }
                 }
             }
         }
@@ -128,7 +143,21 @@ fn main() {
     let zs = g.fixed_point;
     let z = [Interval::centered(zs[0], r), Interval::centered(zs[1], r)];
     println!("{} z* ± {r:e}, the whole stride on Taylor models", g.name);
-    let map = std::fs::read("certificates/biped3d.json").ok().map(|text| {
+    // `SAFESWITCH_FORCE_BOUND=F` (N): enclose every horizontal pelvis force |F(t)| ≤ F
+    // (`ValidatedGait::force_bound`); `SAFESWITCH_MAP_CERT`: the certificate whose map is
+    // compared (default certificates/biped3d.json)
+    if let Ok(f) = std::env::var("SAFESWITCH_FORCE_BOUND") {
+        vg.force_bound = f
+            .parse()
+            .expect("SAFESWITCH_FORCE_BOUND: a number of newtons");
+        println!(
+            "every horizontal pelvis force |F(t)| ≤ {} N",
+            vg.force_bound
+        );
+    }
+    let cert = std::env::var("SAFESWITCH_MAP_CERT")
+        .unwrap_or_else(|_| "certificates/biped3d.json".to_string());
+    let map = std::fs::read(&cert).ok().map(|text| {
         use base64::Engine;
         let doc: serde_json::Value = serde_json::from_slice(&text).expect("json");
         let payload: serde_json::Value = serde_json::from_slice(
@@ -145,12 +174,12 @@ fn main() {
             .expect("a number");
         (map, ep)
     });
-    let check = |p: [f64; 2]| {
+    let check = |p: [f64; 2], force: [f64; 2]| {
         stride(
             &biped,
             &g.steps,
             p,
-            &ConstantForce::default(),
+            &ConstantForce(force),
             &StepOptions::default(),
         )
         .expect("a float stride")

@@ -166,6 +166,7 @@ pub fn cached_enclosure(
         vg.centred_orders,
         vg.theta_param,
         z,
+        vg.force_bound,
     );
     match load::<6>(cache, &k, z) {
         Lookup::Hit(m) => Ok(m),

@@ -84,6 +84,11 @@ pub struct ValidatedGait<'a> {
     /// coupling between states (`proofs/validated-numerics.md` §9). Off: time, as the float
     /// code integrates.
     pub theta_param: bool,
+    /// A bound `F̄ ≥ 0` (N) on a horizontal force at the pelvis, `|F(t)| ≤ F̄` with any history
+    /// or state dependence: the enclosures are then of the differential inclusion, every such
+    /// force at once ([`IntervalField::input_term`], `proofs/validated-numerics.md` §14).
+    /// 0 (default): the force-free map.
+    pub force_bound: f64,
 }
 
 /// Which part of a step.
@@ -123,6 +128,8 @@ struct Step<'a> {
     post_inputs: bool,
     /// The field recorded for the Taylor method (on first use).
     tape: std::sync::OnceLock<Tape>,
+    /// `F̄` of [`ValidatedGait::force_bound`] (0: no input).
+    force: f64,
 }
 
 /// Number of post-impact inputs of a tape with `post_inputs`: `q⁺_2…q⁺_9` and rows 2–9 of `K`.
@@ -373,6 +380,51 @@ impl Step<'_> {
         Ok(c)
     }
 
+    /// A box containing the change of the field at every `y ∈ x` by a horizontal pelvis force
+    /// `|F| ≤ F̄` (`self.force`). In the zero dynamics (as `biped::dynamics::zd_accel`) the
+    /// force adds `τ_j = J_jᵀ F` (J_j = ∂p/∂q_j, p the pelvis point) to the two unactuated
+    /// rows, so `(q̈1, q̈2)` change by `M F` with `M = A⁻¹ [J₀ J₁]ᵀ` (A the 2 × 2 reduced mass
+    /// matrix of [`Step::field`], horizontal components of J); per row
+    /// `|(M F)_i| ≤ F̄ √(mag M_i0² + mag M_i1²)` (Cauchy–Schwarz over the disc, which no
+    /// heading or mirror changes), divided by `θ̇` when θ-parametrised. The other components
+    /// (θ, the correction's and the stride's parameters) get none.
+    fn force_term(&self, x: &[Interval]) -> R<IVec> {
+        Self::check_stall(x)?;
+        let amp = self.bump_amplitudes([x[5], x[6]])?;
+        let cv = self.constraints(x[0], [x[3], x[4]], &amp, None)?;
+        let q = Self::config(x[0], &cv);
+        let m = &self.biped.model;
+        let kin = kinematics(m, &q);
+        let d = crba_from(m, &kin);
+        let n = 9;
+        let col2 =
+            |r: usize| (0..NA).fold(d[r * n + 1], |acc, a| acc + d[r * n + 2 + a] * cv.dh[a]);
+        let (a11, a12, a21, a22) = (d[0], col2(0), d[n], col2(1));
+        let det = a11 * a22 - a12 * a21;
+        let p = point_position(&kin, self.biped.torso, &self.biped.pelvis);
+        let jac = point_jacobian(m, &kin, self.biped.torso, &p);
+        let fbar = Interval::point(self.force);
+        let row = |c: [Interval; 2]| -> R<Interval> {
+            // F̄ √(mag c₀² + mag c₁²), rounded up
+            let s = Interval::point(c[0].mag()).sqr() + Interval::point(c[1].mag()).sqr();
+            let b = fbar * s.sqrt()?;
+            let b = if self.theta_param {
+                b.checked_div(x[2])?
+            } else {
+                b
+            };
+            Ok(Interval::new(-b.mag(), b.mag()))
+        };
+        let m1: [Interval; 2] = std::array::from_fn(|k| jac[0][k] * a22 - a12 * jac[1][k]);
+        let m2: [Interval; 2] = std::array::from_fn(|k| a11 * jac[1][k] - a21 * jac[0][k]);
+        let m1 = [m1[0].checked_div(det)?, m1[1].checked_div(det)?];
+        let m2 = [m2[0].checked_div(det)?, m2[1].checked_div(det)?];
+        let mut out = vec![Interval::ZERO; DIM];
+        out[1] = row(m1)?;
+        out[2] = row(m2)?;
+        Ok(out)
+    }
+
     /// Swing-foot height at `x` (phase B only).
     fn foot_height<T: IReal>(&self, x: &[T]) -> R<T> {
         let amp = self.bump_amplitudes([x[5], x[6]])?;
@@ -455,6 +507,9 @@ impl IntervalField for Step<'_> {
         // dt/dθ = 1/θ̇, θ̇ = q̇2 > THETA_DOT_MIN on the box
         self.theta_param
             .then(|| Self::check_stall(x).and_then(|_| Interval::ONE.checked_div(x[2])))
+    }
+    fn input_term(&self, x: &[Interval]) -> Option<R<IVec>> {
+        (self.force > 0.0).then(|| self.force_term(x))
     }
     fn taylor_jacobian(
         &self,
@@ -1000,6 +1055,7 @@ impl<'a> ValidatedGait<'a> {
             taylor_jacobian: false,
             centred_orders: 0,
             theta_param: true,
+            force_bound: 0.0,
         })
     }
 
@@ -1018,6 +1074,7 @@ impl<'a> ValidatedGait<'a> {
             theta_param: self.theta_param,
             post_inputs: false,
             tape: std::sync::OnceLock::new(),
+            force: self.force_bound,
         }
     }
 
@@ -1039,6 +1096,7 @@ impl<'a> ValidatedGait<'a> {
             theta_param: false,
             post_inputs: false,
             tape: std::sync::OnceLock::new(),
+            force: 0.0,
         };
         let th = Interval::point(c.theta_minus);
         let zero = [Interval::ZERO; NA];
@@ -1731,6 +1789,98 @@ mod tests {
                 let c = step.tape().unwrap().solution_coefficients(&x, 1).unwrap();
                 for k in 0..DIM {
                     assert!(c[1][k].intersect(f[k]).is_some(), "tape coefficient {k}");
+                }
+            }
+        }
+    }
+
+    /// The force's input term against the float model's zero dynamics: at the states of the
+    /// test above, for horizontal forces of magnitude F̄ in 16 directions, in a mirrored and an
+    /// unmirrored frame, the change of `(q̈1, q̈2)` (`zd_accel` with the force minus without,
+    /// per `θ̇` when θ-parametrised) lies in the term's box, and the box is tight at a point
+    /// (the largest change over the directions ≥ 95 % of its half-width: Cauchy–Schwarz is
+    /// attained in one direction); θ and the parameters get exactly none.
+    #[test]
+    fn the_force_input_term_holds_the_float_models_force_response() {
+        let biped = Biped::builtin();
+        let (_, gaits) = GaitFile::builtin().gaits(&biped).unwrap();
+        let fbar = 2.5;
+        for g in &gaits {
+            let vg0 = ValidatedGait::new(&biped, &g.steps).unwrap();
+            let imp = vg0.first_impact().unwrap();
+            let z = g.fixed_point;
+            let pre = g.steps.pre_impact(z, 0.0);
+            let fl = biped.impact(&pre.q, &pre.qd).unwrap();
+            let steps = g.steps.constraints_at(z);
+            let corr = steps[0].correction_for(&fl.q, &fl.qd).unwrap();
+            for (phase, dtheta, tp) in [
+                (Phase::Corrected, 0.05, false),
+                (Phase::Nominal, 0.3, false),
+                (Phase::Corrected, 0.05, true),
+                (Phase::Nominal, 0.3, true),
+            ] {
+                let x4 = [fl.q[0], fl.q[1] + dtheta, fl.qd[0], fl.qd[1]];
+                let mut vg = ValidatedGait::new(&biped, &g.steps).unwrap();
+                vg.theta_param = tp;
+                vg.force_bound = fbar;
+                let per = if tp { x4[3] } else { 1.0 };
+                let step = vg.step(0, &imp, phase);
+                let zi = z.map(Interval::point);
+                let x = [
+                    Interval::point(x4[1]),
+                    Interval::point(x4[2]),
+                    Interval::point(x4[3]),
+                    zi[0],
+                    zi[1],
+                    zi[0],
+                    zi[1],
+                ];
+                let w = step.input_term(&x).expect("a force bound").unwrap();
+                for k in [0, 3, 4, 5, 6] {
+                    assert_eq!(w[k], Interval::ZERO, "component {k}");
+                }
+                let mut largest = [0.0f64; 2];
+                for mirrored in [false, true] {
+                    let at = |force: [f64; 2]| {
+                        let ctx = StepContext {
+                            biped: &biped,
+                            constraints: &steps[0],
+                            correction: corr,
+                            force: &ConstantForce(force),
+                            frame: Frame {
+                                mirrored,
+                                foot: Vector3::new(0.3, -0.1, 0.0),
+                                t0: 0.0,
+                            },
+                        };
+                        let mut buf = Buffers::new(&biped);
+                        ctx.zd_accel(&mut buf, 0.0, &x4, false).unwrap().qdd
+                    };
+                    let free = at([0.0, 0.0]);
+                    for d in 0..16 {
+                        let a = std::f64::consts::TAU * d as f64 / 16.0;
+                        let forced = at([fbar * a.cos(), fbar * a.sin()]);
+                        for (k, i) in [(1, 0), (2, 1)] {
+                            let change = (forced[i] - free[i]) / per;
+                            assert!(
+                                w[k].inflate(1e-9 * w[k].mag()).contains(change),
+                                "{} {phase:?} θ-param {tp} mirrored {mirrored}: Δq̈{} = {change} outside {:?}",
+                                g.name,
+                                i + 1,
+                                w[k]
+                            );
+                            largest[k - 1] = largest[k - 1].max(change.abs());
+                        }
+                    }
+                }
+                for k in 0..2 {
+                    assert!(
+                        largest[k] >= 0.95 * w[k + 1].mag(),
+                        "{} {phase:?}: the bound {:?} is loose against {}",
+                        g.name,
+                        w[k + 1],
+                        largest[k]
+                    );
                 }
             }
         }

@@ -84,6 +84,15 @@ pub trait IntervalField: Sync {
     fn clock_rate(&self, _x: &[Interval]) -> Option<Result<Interval, IntervalError>> {
         None
     }
+    /// Optionally, a bounded input: a box containing `w` for every value `w ∈ W(y)` the
+    /// input may add to the field at every `y ∈ x`. The flow is then that of the differential
+    /// inclusion `x' ∈ f(x) + W(x)` — every solution `x' = f(x) + w(t)` with a measurable
+    /// `w(t) ∈ W(x(t))`, whatever the input's history or its dependence on the state — and the
+    /// Taylor-model integrator ([`super::tm_flow`]) encloses all of them. `None` (the
+    /// default): no input.
+    fn input_term(&self, _x: &[Interval]) -> Option<Result<IVec, IntervalError>> {
+        None
+    }
 }
 
 /// The time elapsed over `tau` (of either sign) of the independent variable along trajectories

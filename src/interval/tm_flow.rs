@@ -10,11 +10,16 @@
 //! Lagrange term `x_{K_t}(E) h^{K_t}`; the error part by `J B r` with `J ∋ Dφ(h, y)` over the
 //! hull (the same Jacobian enclosure as the affine step); every interval width (the models'
 //! remainders, their coefficients' widths, the Lagrange term) moves into `B r`.
+//!
+//! A field with an input ([`IntervalField::input_term`]: `x' ∈ f(x) + W(x)`) adds, at every
+//! step, a box `[−b, b]` on the components the input reaches ([`input_deviation`]): the
+//! distance after `h` between any solution of the inclusion and the input-free solution from
+//! the same point (`proofs/validated-numerics.md` §14).
 
 use super::flow::{
     FlowError, FlowOptions, IntervalField, LohnerSet, apriori, elapsed_over, halve, step_jacobian,
 };
-use super::linalg::{IMatrix, IVec, vadd};
+use super::linalg::{IMatrix, IVec, vadd, vhull, vscale, vsubset};
 use super::tm::Tm;
 use super::{Interval, IntervalError};
 use nalgebra::DMatrix;
@@ -94,6 +99,113 @@ fn split<const K: usize>(t: &Tm<K>) -> (Tm<K>, Interval) {
     p.c[0] = m;
     p.rem = Interval::ZERO;
     (p, s.rem + (c0 - m))
+}
+
+/// A box `V ⊇ x(s)` for every `s ∈ [0, h]` and every solution of the inclusion
+/// `x' ∈ f(x) + W(x)` from `x(0) ∈ x0` (Picard: `x0 + [0, h]·(f(V) + W(V)) ⊆ V`), or `None`.
+fn apriori_with_input<F: IntervalField>(field: &F, x0: &[Interval], h: f64) -> R<Option<IVec>> {
+    let tt = Interval::new(0.0, h);
+    let rate = |x: &[Interval]| -> R<IVec> {
+        let w = field
+            .input_term(x)
+            .unwrap_or_else(|| Ok(vec![Interval::ZERO; x.len()]))?;
+        Ok(vadd(&field.eval(x)?, &w))
+    };
+    let Ok(r0) = rate(x0) else {
+        return Ok(None);
+    };
+    let mut e = vadd(x0, &vscale(tt, &r0));
+    for _ in 0..12 {
+        let infl: IVec = e
+            .iter()
+            .map(|x| x.inflate(0.1 * x.width() + 1e-15 * (1.0 + x.mag())))
+            .collect();
+        let Ok(f) = rate(&infl) else {
+            return Ok(None);
+        };
+        let cand = vadd(x0, &vscale(tt, &f));
+        if vsubset(&cand, &infl) {
+            return Ok(Some(cand));
+        }
+        e = vhull(&infl, &cand);
+        if !e.iter().all(|x| x.is_bounded()) {
+            return Ok(None);
+        }
+    }
+    Ok(None)
+}
+
+/// The input's deviation over one step: `Some((V, d))` with `V` the inclusion's a-priori box
+/// over `[0, h]` from `x0` and `d` (per component) such that every solution of the inclusion
+/// from a point `y ∈ x0` is, at `h`, within `|·| ≤ dᵢ` of the input-free solution from `y`;
+/// `None` when the field has no input. `Err` when the inclusion has no a-priori box.
+///
+/// The proof (§14): the difference `δ = x − x̃` of the two solutions satisfies
+/// `δ' = M(s) δ + w(s)` with `M(s) = ∫₀¹ Df(x̃ + σδ) dσ ∈ Df(V)` (both solutions stay in the
+/// box `V`, so does the segment between them) and `w(s) ∈ W(V)`. A component `i` whose row of
+/// `Df(V)` and whose input are exactly zero keeps `δᵢ ≡ 0` (inactive: the phase variable, the
+/// parameters). On the active components `A`, with `C` the Metzler bound of `Df(V)`
+/// (`C_ii = sup ∂ᵢfᵢ(V)`, `C_ij = mag ∂ⱼfᵢ(V)`), `ρᵢ = mag Wᵢ(V)` and `ρ̄ = maxᵢ ρᵢ`:
+/// `D⁺|δᵢ| ≤ C_ii|δᵢ| + Σ_{j≠i} C_ij|δⱼ| + ρᵢ`, so by the comparison theorem for
+/// quasi-monotone systems `|δ(h)| ≤ ∫₀ʰ e^{C(h−s)} ρ ds = Σ_k Cᵏρ h^{k+1}/(k+1)!`
+/// componentwise, and with `h^{k+1}/(k+1)! ≤ (h²/2) h^{k−1}/(k−1)!`:
+/// `|δᵢ(h)| ≤ h ρᵢ + (h²/2) (|C| 𝟙)ᵢ ρ̄ e^{‖C‖∞ h}` — a component the input does not reach
+/// directly (a position driven by a forced velocity) gets `O(h²)`. Also (the ∞-norm form,
+/// `ℓ = maxᵢ (C_ii + Σ_{j≠i} C_ij) ≥ μ∞(M)`): `|δ|∞ ≤ ρ̄ h e^{max(ℓ,0) h}`. Each component takes
+/// the smaller.
+pub fn input_deviation<F: IntervalField>(
+    field: &F,
+    x0: &[Interval],
+    h: f64,
+) -> R<Option<(IVec, Vec<f64>)>> {
+    if field.input_term(x0).is_none() {
+        return Ok(None);
+    }
+    let no_box = || IntervalError::Domain {
+        op: "an a-priori box of the inclusion with the input",
+        arg: Interval::point(h),
+    };
+    let v = apriori_with_input(field, x0, h)?.ok_or_else(no_box)?;
+    let w = field.input_term(&v).ok_or_else(no_box)??;
+    let j = field.jacobian(&v)?;
+    let n = x0.len();
+    let zero = |x: Interval| x == Interval::ZERO;
+    let active: Vec<bool> = (0..n)
+        .map(|i| !(zero(w[i]) && (0..n).all(|k| zero(j[(i, k)]))))
+        .collect();
+    let act: Vec<usize> = (0..n).filter(|&i| active[i]).collect();
+    let (mut ell, mut norm, mut rho) = (f64::NEG_INFINITY, 0.0f64, 0.0f64);
+    // per active row: (Σ_{j≠i} C_ij, Σ_j |C_ij|), rounded up
+    let mut abs_row = vec![0.0; n];
+    for &i in &act {
+        let (mut off, mut abs) = (Interval::ZERO, Interval::point(j[(i, i)].mag()));
+        for &k in act.iter().filter(|&&k| k != i) {
+            off += Interval::point(j[(i, k)].mag());
+            abs += Interval::point(j[(i, k)].mag());
+        }
+        ell = ell.max((Interval::point(j[(i, i)].hi()) + off).hi());
+        norm = norm.max(abs.hi());
+        abs_row[i] = abs.hi();
+        rho = rho.max(w[i].mag());
+    }
+    let hi = Interval::point(h);
+    let rho_i = Interval::point(rho);
+    let by_norm = (rho_i * hi * (Interval::point(ell.max(0.0)) * hi).exp()).hi();
+    let second = Interval::point(0.5) * hi.sqr() * rho_i * (Interval::point(norm) * hi).exp();
+    let mut d = vec![0.0; n];
+    for &i in &act {
+        let comp = (hi * Interval::point(w[i].mag()) + second * Interval::point(abs_row[i])).hi();
+        d[i] = comp.min(by_norm);
+        if !d[i].is_finite() {
+            return Err(no_box());
+        }
+    }
+    Ok(Some((v, d)))
+}
+
+/// `±d` as intervals.
+fn symmetric(d: &[f64]) -> IVec {
+    d.iter().map(|&d| Interval::new(-d, d)).collect()
 }
 
 /// A field whose Taylor coefficients can be computed on Taylor models (through the tape).
@@ -176,7 +288,16 @@ pub fn tm_step<const K: usize, F: TmField<K>>(
         return Ok(None);
     };
     let n = y.len();
-    let (p, err): (Vec<_>, Vec<_>) = y.iter().map(split).unzip();
+    let (p, mut err): (Vec<_>, Vec<_>) = y.iter().map(split).unzip();
+    // with an input: every solution of the inclusion is within ±d of the input-free image
+    let e = match input_deviation(field, &hull, h) {
+        Ok(Some((v, d))) => {
+            err = vadd(&err, &symmetric(&d));
+            v
+        }
+        Ok(None) => e,
+        Err(_) => return Ok(None),
+    };
     let ab = j.mul(&IMatrix::from_f64(&set.basis));
     let (basis, r) = match LohnerSet::wrap_qr(&ab, &set.r, &err) {
         Some(qr) => qr,
@@ -296,6 +417,18 @@ pub fn tm_advance<const K: usize, F: TmField<K>>(
                     *v = *v * frac + c[k][i];
                 }
             }
+            // with an input: its deviation over a part of length ≤ h (the bound grows with
+            // the length, so the longest trajectory's part bounds every one)
+            let e = match input_deviation(field, &hull, h) {
+                Ok(Some((v, d))) => {
+                    for (t, d) in next.iter_mut().zip(symmetric(&d)) {
+                        t.rem += d;
+                    }
+                    v
+                }
+                Ok(None) => e,
+                Err(_) => return Ok(None),
+            };
             elapsed += elapsed_over(field, &e, fb)?;
             y = next;
         }
@@ -614,6 +747,274 @@ mod tests {
                 let e = set.at([a, b]);
                 let x = twist_exact(point_of(&z, [a, b]), t);
                 prop_assert!((0..2).all(|i| e[i].inflate(1e-14).contains(x[i])), "{e:?} vs {x:?}");
+            }
+        }
+    }
+
+    /// Bounded inputs (`IntervalField::input_term`): the inclusion `x' ∈ f(x) + b·[−ū, ū]`.
+    mod input {
+        use super::*;
+
+        /// The damped oscillator `q' = v, v' = −q − v/2 + u`, `|u| ≤ ū`: linear, so the
+        /// reachable set at `T` is `e^{AT}x₀ + {∫ e^{A(T−s)} b u(s) ds}`, whose extent along
+        /// `eᵢ` is `ū ∫₀ᵀ |(e^{As} b)ᵢ| ds`, reached by the bang-bang input
+        /// `u(s) = ū sign((e^{A(T−s)} b)ᵢ)`.
+        fn osc<T: IReal>(x: &[T]) -> R<Vec<T>> {
+            Ok(vec![x[1], T::cst(0.0) - x[0] - x[1] * T::cst(0.5)])
+        }
+
+        /// The pendulum `θ' = ω, ω' = −sin θ + u`.
+        fn pendulum<T: IReal>(x: &[T]) -> R<Vec<T>> {
+            Ok(vec![x[1], T::cst(0.0) - x[0].sin()])
+        }
+
+        struct Forced {
+            f: fn(&[Interval]) -> R<Vec<Interval>>,
+            fd: fn(&[IDual<2>]) -> R<Vec<IDual<2>>>,
+            tape: Tape,
+            ubar: f64,
+        }
+
+        impl Forced {
+            fn osc(ubar: f64) -> Self {
+                Forced {
+                    f: osc,
+                    fd: osc,
+                    tape: record(2, &[false, false], osc).unwrap(),
+                    ubar,
+                }
+            }
+            fn pendulum(ubar: f64) -> Self {
+                Forced {
+                    f: pendulum,
+                    fd: pendulum,
+                    tape: record(2, &[false, false], pendulum).unwrap(),
+                    ubar,
+                }
+            }
+        }
+
+        impl IntervalField for Forced {
+            fn dim(&self) -> usize {
+                2
+            }
+            fn eval(&self, x: &[Interval]) -> R<IVec> {
+                (self.f)(x)
+            }
+            fn jacobian(&self, x: &[Interval]) -> R<IMatrix> {
+                let d: Vec<IDual<2>> = (0..2).map(|j| IDual::var(x[j], j)).collect();
+                let f = (self.fd)(&d)?;
+                Ok(IMatrix::from_fn(2, 2, |i, j| f[i].d[j]))
+            }
+            fn taylor_order(&self) -> usize {
+                8
+            }
+            fn taylor(&self, x: &[Interval], order: usize) -> Option<R<Vec<IVec>>> {
+                Some(self.tape.solution_coefficients(x, order))
+            }
+            fn input_term(&self, _x: &[Interval]) -> Option<R<IVec>> {
+                Some(Ok(vec![
+                    Interval::ZERO,
+                    Interval::new(-self.ubar, self.ubar),
+                ]))
+            }
+        }
+
+        impl<const K: usize> TmField<K> for Forced {
+            fn taylor_models(&self, x: &[Tm<K>], order: usize) -> R<Vec<Vec<Tm<K>>>> {
+                self.tape.solution_coefficients_of(x, order)
+            }
+        }
+
+        fn flow(field: &Forced, z: [Interval; 2], t: f64) -> TmSet<4> {
+            let p = [Tm::var(z[0], 0), Tm::var(z[1], 1)];
+            tm_integrate(field, TmSet::from_models(&p), t, &opts(), 0)
+                .unwrap()
+                .0
+        }
+
+        /// A float RK4 solution of `x' = f(x) + (0, u(t))` with `u` piecewise constant on
+        /// `pieces` equal parts of `[0, t]` (64 RK4 steps per piece: error ~1e-13 here).
+        fn simulate(f: fn(&[f64]) -> [f64; 2], x0: [f64; 2], t: f64, u: &[f64]) -> [f64; 2] {
+            let n = 64;
+            let h = t / (u.len() * n) as f64;
+            let mut x = x0;
+            for &ui in u {
+                let g = |x: &[f64; 2]| {
+                    let d = f(x);
+                    [d[0], d[1] + ui]
+                };
+                for _ in 0..n {
+                    let k1 = g(&x);
+                    let k2 = g(&[x[0] + 0.5 * h * k1[0], x[1] + 0.5 * h * k1[1]]);
+                    let k3 = g(&[x[0] + 0.5 * h * k2[0], x[1] + 0.5 * h * k2[1]]);
+                    let k4 = g(&[x[0] + h * k3[0], x[1] + h * k3[1]]);
+                    for i in 0..2 {
+                        x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+                    }
+                }
+            }
+            x
+        }
+
+        fn osc_f(x: &[f64]) -> [f64; 2] {
+            [x[1], -x[0] - 0.5 * x[1]]
+        }
+
+        fn pendulum_f(x: &[f64]) -> [f64; 2] {
+            [x[1], -x[0].sin()]
+        }
+
+        /// `e^{As} b` for the oscillator by RK4 on `y' = A y`, `y(0) = b = (0, 1)`, on a grid
+        /// of `n` steps over `[0, t]`.
+        fn impulse_response(t: f64, n: usize) -> Vec<[f64; 2]> {
+            let h = t / n as f64;
+            let mut y = [0.0, 1.0];
+            let mut out = vec![y];
+            for _ in 0..n {
+                let k1 = osc_f(&y);
+                let k2 = osc_f(&[y[0] + 0.5 * h * k1[0], y[1] + 0.5 * h * k1[1]]);
+                let k3 = osc_f(&[y[0] + 0.5 * h * k2[0], y[1] + 0.5 * h * k2[1]]);
+                let k4 = osc_f(&[y[0] + h * k3[0], y[1] + h * k3[1]]);
+                for i in 0..2 {
+                    y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+                }
+                out.push(y);
+            }
+            out
+        }
+
+        /// On the oscillator (T = 2, ū = 0.1, a box of radius 10⁻³): the enclosure contains
+        /// the two bang-bang extremes of each component from three points of the box, and its
+        /// pointwise width is within a factor 2 of the exact reachable extent
+        /// `2ū ∫|(e^{As}b)ᵢ|` (measured 1.50 for q, 1.88 for v; the ∞-norm bound alone gave
+        /// 2.4 and 3.1), while the bang-bang input of 2.5ū drives the state outside it.
+        #[test]
+        fn the_inclusion_contains_the_bang_bang_extremes_and_is_close_to_the_reachable_set() {
+            let ubar = 0.1;
+            let t = 2.0;
+            let z = boxed([0.5, -0.2], 1e-3);
+            let set = flow(&Forced::osc(ubar), z, t);
+            // the input-free part from a point: the reference to measure against
+            let n = 4096;
+            let g = impulse_response(t, n);
+            let ds = t / n as f64;
+            // ∫₀ᵀ |(e^{As} b)ᵢ| ds by the trapezoid rule (error ≪ the tolerances below)
+            let extent: [f64; 2] = std::array::from_fn(|i| {
+                (0..n)
+                    .map(|k| 0.5 * ds * (g[k][i].abs() + g[k + 1][i].abs()))
+                    .sum::<f64>()
+                    * ubar
+            });
+            let mut worst_factor = 0.0f64;
+            for zeta in [[0.0, 0.0], [1.0, -1.0], [-0.4, 0.7]] {
+                let x0 = point_of(&z, zeta);
+                let e = set.at(zeta);
+                for i in 0..2 {
+                    // bang-bang: u(s) = ±ū sign((e^{A(T−s)} b)_i) on 256 pieces
+                    let pieces = 256;
+                    let sign: Vec<f64> = (0..pieces)
+                        .map(|k| {
+                            let s = (k as f64 + 0.5) / pieces as f64 * t;
+                            let idx = ((t - s) / ds).round() as usize;
+                            g[idx.min(n)][i].signum()
+                        })
+                        .collect();
+                    for dir in [1.0, -1.0] {
+                        let u: Vec<f64> = sign.iter().map(|s| dir * ubar * s).collect();
+                        let x = simulate(osc_f, x0, t, &u);
+                        assert!(
+                            e[i].inflate(1e-12).contains(x[i]),
+                            "ζ {zeta:?}, component {i}, u = {dir}·ū·sign: {} outside {:?}",
+                            x[i],
+                            e[i]
+                        );
+                        // 2.5ū drives the same extreme outside
+                        let u3: Vec<f64> = u.iter().map(|u| 2.5 * u).collect();
+                        let x3 = simulate(osc_f, x0, t, &u3);
+                        assert!(!e[i].contains(x3[i]), "2.5ū stays inside component {i}");
+                    }
+                    worst_factor = worst_factor.max(e[i].width() / (2.0 * extent[i]));
+                }
+            }
+            assert!(
+                worst_factor > 1.0 - 1e-3 && worst_factor < 2.0,
+                "enclosure width / exact reachable extent = {worst_factor}"
+            );
+        }
+
+        /// An input term of zero changes nothing: the same set as the input-free flow.
+        #[test]
+        fn a_zero_input_is_the_input_free_flow() {
+            let z = boxed([0.3, 0.1], 1e-2);
+            let with = flow(&Forced::osc(0.0), z, 1.0);
+            let p = [Tm::var(z[0], 0), Tm::var(z[1], 1)];
+            struct Free(Forced);
+            impl IntervalField for Free {
+                fn dim(&self) -> usize {
+                    2
+                }
+                fn eval(&self, x: &[Interval]) -> R<IVec> {
+                    self.0.eval(x)
+                }
+                fn jacobian(&self, x: &[Interval]) -> R<IMatrix> {
+                    self.0.jacobian(x)
+                }
+                fn taylor_order(&self) -> usize {
+                    self.0.taylor_order()
+                }
+                fn taylor(&self, x: &[Interval], order: usize) -> Option<R<Vec<IVec>>> {
+                    self.0.taylor(x, order)
+                }
+            }
+            impl<const K: usize> TmField<K> for Free {
+                fn taylor_models(&self, x: &[Tm<K>], order: usize) -> R<Vec<Vec<Tm<K>>>> {
+                    self.0.taylor_models(x, order)
+                }
+            }
+            let free = tm_integrate(
+                &Free(Forced::osc(0.0)),
+                TmSet::from_models(&p),
+                1.0,
+                &opts(),
+                0,
+            )
+            .unwrap()
+            .0;
+            assert_eq!(with, free);
+            // and a positive one widens it
+            let forced = flow(&Forced::osc(1e-3), z, 1.0);
+            assert!(forced.at([0.2, 0.2])[1].width() > free.at([0.2, 0.2])[1].width() + 1e-4);
+        }
+
+        proptest! {
+            #![proptest_config(ProptestConfig::with_cases(16))]
+            /// The pendulum with random boxes, input bounds and piecewise-constant inputs
+            /// (random values in [−ū, ū] on random numbers of pieces): every simulated state
+            /// from a random point of the box lies in the enclosure.
+            #[test]
+            fn the_forced_pendulum_stays_inside(
+                c0 in -1.0f64..1.0, c1 in -1.0f64..1.0, r in 1e-4f64..0.03,
+                ubar in 1e-4f64..0.2, steps in 16u32..96,
+                pieces in 1usize..40,
+                us in proptest::collection::vec(-1.0f64..1.0, 40),
+                zs in proptest::collection::vec((-1.0f64..1.0, -1.0f64..1.0), 4),
+            ) {
+                let z = boxed([c0, c1], r);
+                let t = f64::from(steps) / 64.0;
+                let set = flow(&Forced::pendulum(ubar), z, t);
+                let u: Vec<f64> = us[..pieces].iter().map(|v| v * ubar).collect();
+                for &(a, b) in &zs {
+                    let x = simulate(pendulum_f, point_of(&z, [a, b]), t, &u);
+                    let e = set.at([a, b]);
+                    prop_assert!((0..2).all(|i| e[i].inflate(1e-11).contains(x[i])), "{e:?} vs {x:?}");
+                }
+                // the extremes ±ū held throughout
+                for dir in [1.0, -1.0] {
+                    let x = simulate(pendulum_f, point_of(&z, [0.0, 0.0]), t, &[dir * ubar]);
+                    let e = set.at([0.0, 0.0]);
+                    prop_assert!((0..2).all(|i| e[i].inflate(1e-11).contains(x[i])), "{e:?} vs {x:?}");
+                }
             }
         }
     }

@@ -37,11 +37,17 @@ pub fn key(
     centred_orders: usize,
     theta_param: bool,
     z: [Interval; 2],
+    force_bound: f64,
 ) -> String {
     let robot = format!("{biped:?}");
     let steps = format!("{gait:?}");
-    let flags =
+    let mut flags =
         format!("{k} {opts:?} {taylor_order} {taylor_jacobian} {centred_orders} {theta_param}");
+    // a forced enclosure (the inclusion with |F| ≤ force_bound) is another entry; the
+    // input-free key is the one before forces existed, so its entries stay valid
+    if force_bound != 0.0 {
+        flags.push_str(&format!(" force {:016x}", force_bound.to_bits()));
+    }
     let b: Vec<u8> = z
         .iter()
         .flat_map(|x| [x.lo().to_bits(), x.hi().to_bits()])
@@ -235,6 +241,7 @@ impl super::ValidatedGait<'_> {
             self.centred_orders,
             self.theta_param,
             z,
+            self.force_bound,
         );
         match load::<K>(cache, &key, z) {
             Lookup::Hit(s) => return Ok((*s, true)),
@@ -361,7 +368,7 @@ mod tests {
         let opts = FlowOptions::default();
         let z = stride().z;
         let k = |g: &GaitSteps, k: usize, o: &FlowOptions, z: [Interval; 2]| {
-            key(&biped, g, k, o, 12, true, 3, true, z)
+            key(&biped, g, k, o, 12, true, 3, true, z, 0.0)
         };
         let base = k(&gaits[0].steps, 5, &opts, z);
         let nudged = [z[0], Interval::new(z[1].lo(), z[1].hi().next_up())];
@@ -374,7 +381,18 @@ mod tests {
             k(&gaits[0].steps, 6, &opts, z),
             k(&gaits[0].steps, 5, &looser, z),
             k(&gaits[1].steps, 5, &opts, z),
-            key(&biped, &gaits[0].steps, 5, &opts, 12, false, 3, true, z),
+            key(
+                &biped,
+                &gaits[0].steps,
+                5,
+                &opts,
+                12,
+                false,
+                3,
+                true,
+                z,
+                0.0,
+            ),
         ];
         assert_eq!(base, k(&gaits[0].steps, 5, &opts, z));
         for o in &others {

@@ -279,6 +279,9 @@ impl<const K: usize> IntervalField for WithPost<'_, '_, K> {
     fn clock_rate(&self, x: &[Interval]) -> Option<R<Interval>> {
         self.step.clock_rate(x)
     }
+    fn input_term(&self, x: &[Interval]) -> Option<R<IVec>> {
+        self.step.input_term(x)
+    }
 }
 
 impl<const K: usize> TmField<K> for WithPost<'_, '_, K> {
