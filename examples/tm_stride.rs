@@ -202,6 +202,7 @@ fn main() {
             centre_tol: opts.centre_tol,
             taylor_jacobian: vg.taylor_jacobian,
             centred_orders: vg.centred_orders,
+            force_bound: vg.force_bound,
         };
         let cache = safeswitch::fit::Cache::new(safeswitch::fit::Cache::default_dir());
         let target = arg(10, *ep);

@@ -47,6 +47,15 @@ pub struct ValidatedSettings {
     pub centre_tol: f64,
     pub taylor_jacobian: bool,
     pub centred_orders: usize,
+    /// `F̄ > 0` (N): enclose every horizontal pelvis force history `|F(t)| ≤ F̄` (the
+    /// differential inclusion, proofs/validated-numerics.md §14); 0 (and absent from a
+    /// section): the force-free map.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub force_bound: f64,
+}
+
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
 }
 
 impl ValidatedSettings {
@@ -62,6 +71,7 @@ impl ValidatedSettings {
             centre_tol: 1e-9,
             taylor_jacobian: true,
             centred_orders: 3,
+            force_bound: 0.0,
         }
     }
 
@@ -72,9 +82,11 @@ impl ValidatedSettings {
             || !positive(self.min_radius)
             || !positive(self.h_max)
             || !positive(self.centre_tol)
+            || !self.force_bound.is_finite()
+            || self.force_bound < 0.0
         {
             return Err(format!(
-                "validated settings {self:?}: widths, radii, step and tolerance must be finite and positive"
+                "validated settings {self:?}: widths, radii, step and tolerance must be finite and positive, the force bound finite and ≥ 0"
             ));
         }
         if self.degree != 6 {
@@ -245,6 +257,7 @@ pub fn validated_gait<'a>(
         ValidatedGait::new(biped, &gait.steps).map_err(|e| format!("gait {}: {e}", gait.name))?;
     vg.taylor_jacobian = s.taylor_jacobian;
     vg.centred_orders = s.centred_orders;
+    vg.force_bound = s.force_bound;
     Ok(vg)
 }
 
@@ -528,6 +541,10 @@ pub fn read_settings(v: &Value) -> Result<ValidatedSettings, String> {
         centre_tol: float(field(v, p, "centre_tol")?, "settings.centre_tol")?,
         taylor_jacobian: boolean("taylor_jacobian")?,
         centred_orders: uint("centred_orders")?,
+        force_bound: match v.get("force_bound") {
+            None => 0.0,
+            Some(f) => float(f, "settings.force_bound")?,
+        },
     };
     s.check()?;
     Ok(s)
@@ -786,6 +803,20 @@ mod tests {
             "floats are written as decimal strings"
         );
         assert_eq!(read_settings(&v).unwrap(), s);
+        // the force-free settings write no force bound (the committed certificate's bytes);
+        // a forced one round-trips, a negative or NaN one is refused
+        assert!(v.get("force_bound").is_none());
+        let forced = ValidatedSettings {
+            force_bound: 7e-4,
+            ..s.clone()
+        };
+        let fv = crate::cert::body::stringify_floats(serde_json::to_value(&forced).unwrap());
+        assert_eq!(read_settings(&fv).unwrap(), forced);
+        for f in ["-1e-3", "NaN"] {
+            let mut bad = fv.clone();
+            bad["force_bound"] = json!(f);
+            assert!(read_settings(&bad).unwrap_err().contains("force"), "{f}");
+        }
         let mut bad = v.clone();
         bad["degree"] = json!(4);
         assert!(read_settings(&bad).unwrap_err().contains("degree 4"));
