@@ -58,12 +58,14 @@ pub fn verify_envelope(
 impl VerifiedClaims {
     /// The verified claim in words.
     pub fn statement(&self) -> String {
-        self.statement_with(false)
+        self.statement_with(false, false)
     }
 
     /// The verified claim in words; `validated`: the certificate has a `validated` section,
-    /// whose (unchecked) claim is that e bounds the true maps' residual rigorously.
-    pub fn statement_with(&self, validated: bool) -> String {
+    /// whose (unchecked) claim is that e bounds the true maps' residual rigorously;
+    /// `validated_force`: the section also encloses the maps under every force history, so
+    /// that e + β(F̄) is a validated bound too (not a measured gain).
+    pub fn statement_with(&self, validated: bool, validated_force: bool) -> String {
         let names = self.names.join(", ");
         let class = if self.na_num <= self.na_den {
             // N(i, k) ≤ k − i always (one switch per stride at most), so N̄a ≤ 1 admits all.
@@ -100,7 +102,10 @@ impl VerifiedClaims {
                 f.shift,
                 f.gain,
                 f.gain2,
-                if validated {
+                if validated && validated_force {
+                    "e and e + β(F̄) from validated numerics — every force history at once, \
+                     see `validated`; not checked by the kernel"
+                } else if validated {
                     "e from validated numerics, see `validated`; the gains measured, see \
                      `evidence`; neither checked by the kernel"
                 } else {

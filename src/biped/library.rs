@@ -409,6 +409,20 @@ pub(crate) fn rational_above(x: f64) -> Result<BigRational, String> {
     Ok(crate::rational::simplest_in_interval(&lo, &hi))
 }
 
+/// The simplest rational in `[x(1 − 10⁻⁶), x]` for a float `x > 0`: a short exact number at
+/// most `x` (a force bound the enclosures were computed for, stated no larger). Refuses NaN,
+/// infinities and non-positive numbers.
+pub(crate) fn rational_below(x: f64) -> Result<BigRational, String> {
+    use num_traits::Signed;
+    let x_q =
+        crate::rational::exact_from_f64(x).ok_or_else(|| format!("{x} is not a finite number"))?;
+    if !x_q.is_positive() {
+        return Err(format!("{x} is not positive"));
+    }
+    let lo = &x_q * BigRational::new(BigInt::from(999_999), BigInt::from(1_000_000));
+    Ok(crate::rational::simplest_in_interval(&lo, &x_q))
+}
+
 /// Measures each gait's force gain on its certified basin, spends what the fit residual
 /// leaves of δ on a force bound F̄ (N, at most the probe), and attaches the budget to the
 /// certificate (the kernel re-checks `e + h + g1·F̄ + g2·F̄² ≤ δ`).
@@ -644,7 +658,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn rationals_above_are_above_close_and_refuse_what_is_not_a_bound() {
+    fn rationals_above_and_below_are_on_their_side_close_and_refuse_what_is_not_a_bound() {
         for x in [0.0, 5.29e-5, 7.269e-5, 1.0 / 3.0, 2.5e-9, 1.9e-3, 1.77] {
             let r = rational_above(x).unwrap();
             let e = BigRational::from_float(x).unwrap();
@@ -653,6 +667,20 @@ mod tests {
         }
         for bad in [-1e-9, f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
             assert!(rational_above(bad).is_err(), "{bad}");
+        }
+        for x in [2.5e-4, 1.0 / 3.0, 0.045, 7e-4] {
+            let r = rational_below(x).unwrap();
+            let e = BigRational::from_float(x).unwrap();
+            assert!(r <= e, "{x}");
+            assert!(crate::rational::to_f64(&(&e - &r)) <= 1e-6 * x, "{x}");
+        }
+        // 2.5e-4 as a float is above 1/4000: the force bound is stated as that
+        assert_eq!(
+            rational_below(2.5e-4).unwrap(),
+            BigRational::new(BigInt::from(1), BigInt::from(4000))
+        );
+        for bad in [0.0, -1e-9, f64::NAN, f64::INFINITY] {
+            assert!(rational_below(bad).is_err(), "{bad}");
         }
     }
 }

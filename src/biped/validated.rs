@@ -440,6 +440,60 @@ pub fn section(
     Ok((v, eq))
 }
 
+/// The section's `force` part for covers under every horizontal pelvis force history
+/// `|F(t)| ≤ F̄` (`vf.force_bound`), and the budget that spends it: `F̄q` the simplest rational
+/// in `[F̄(1 − 10⁻⁶), F̄]` (at most the float the enclosures were computed for), `B` the largest
+/// forced box bound rounded up, `e = eq` (the force-free bound), `g1 = (B − e)/F̄q` rounded
+/// up (0 when `B ≤ e`), `g2 = h = 0` — so `e + g1·F̄q ≥ B`. Refused when that exceeds `δ`.
+pub fn force_section(
+    vf: &ValidatedSettings,
+    forced: &[GaitCover],
+    eq: &BigRational,
+    delta: &BigRational,
+) -> Result<(Value, safeswitch_kernel::ForceBudget), String> {
+    use crate::rational::to_f64;
+    let f = vf.force_bound;
+    if !(f.is_finite() && f > 0.0) {
+        return Err(format!("a force bound {f} N: must be > 0"));
+    }
+    let fq = super::library::rational_below(f)?;
+    let b = forced.iter().map(|c| c.bound).fold(0.0, f64::max);
+    let bq = super::library::rational_above(b)?;
+    let zero = BigRational::zero();
+    let gap = &bq - eq;
+    let g1 = if gap.is_positive() {
+        super::library::rational_above(to_f64(&(&gap / &fq)))?
+    } else {
+        zero.clone()
+    };
+    let spent = eq + &g1 * &fq;
+    if spent < bq {
+        return Err(format!(
+            "the validated force gain {g1} does not reach the forced bound {bq} (a rounding bug)"
+        ));
+    }
+    if &spent > delta {
+        return Err(format!(
+            "the validated residual under every pelvis force |F(t)| ≤ {f} N is ≤ {b:.3e}, more than δ = {delta} ≈ {:.3e}: choose a smaller --validated-force",
+            to_f64(delta)
+        ));
+    }
+    let v = json!({
+        "claim": "for every gait p, every z in its region and every horizontal pelvis force history with |F(t)| ≤ force_bound N (any dependence on time or state): the Euclidean norm |ρ_p(z, F) − map_p(z)| ≤ bound, where ρ_p(z, F) is the true zero-dynamics stride map of the model under that force (the differential inclusion, proofs/validated-numerics.md §14)",
+        "force_bound": f,
+        "bound": crate::cert::body::q(&bq),
+        "gaits": forced,
+    });
+    let budget = safeswitch_kernel::ForceBudget {
+        residual: eq.clone(),
+        shift: zero.clone(),
+        gain: g1,
+        gain2: zero,
+        bound: fq,
+    };
+    Ok((crate::cert::body::stringify_floats(v), budget))
+}
+
 /// One gait of [`recheck`].
 #[derive(Clone, Debug, Serialize)]
 pub struct RecheckedGait {
@@ -458,6 +512,18 @@ pub struct RecheckedGait {
 #[derive(Clone, Debug, Serialize)]
 pub struct Rechecked {
     /// The section's bound `e^valid` ("p/q").
+    pub bound: String,
+    pub gaits: Vec<RecheckedGait>,
+    /// The forced covers, when the section has them.
+    pub force: Option<RecheckedForce>,
+}
+
+/// The forced part of [`Rechecked`].
+#[derive(Clone, Debug, Serialize)]
+pub struct RecheckedForce {
+    /// F̄ (N) the enclosures hold for.
+    pub force_bound: f64,
+    /// The section's forced bound ("p/q").
     pub bound: String,
     pub gaits: Vec<RecheckedGait>,
 }
@@ -562,7 +628,6 @@ pub fn recheck(
     source: Source,
     progress: &(dyn Fn(&str) + Sync),
 ) -> Result<Rechecked, String> {
-    use rayon::prelude::*;
     let v = body
         .get("validated")
         .ok_or("the certificate has no validated section (its fit residual is empirical)")?;
@@ -610,120 +675,218 @@ pub fn recheck(
     }
     let mut out = Vec::new();
     for (k, prim) in prims.iter().enumerate() {
-        let name = prim.get("name").and_then(Value::as_str).unwrap_or("");
         let at = format!("validated.gaits[{k}]");
-        let c = &covers[k];
-        if c.get("name").and_then(Value::as_str) != Some(name) {
-            return Err(format!("{at}: not the cover of primitive {name:?}"));
+        out.push(recheck_cover(
+            &biped, &gaits, prim, &covers[k], &at, &s, &e, source, progress,
+        )?);
+    }
+    // under a force: the same checks on the forced covers against the forced bound, and the
+    // budget states at most the force bound the enclosures hold for and spends at least the
+    // forced bound at it
+    let mut forced = Vec::new();
+    let mut force_bound = None;
+    if let Some(fv) = v.get("force") {
+        if s.force_bound != 0.0 {
+            return Err("validated section: the force-free settings carry a force bound".into());
         }
-        let gait = gaits
-            .iter()
-            .find(|g| g.name == name)
-            .ok_or_else(|| format!("primitive {name:?} is not a built-in gait"))?;
-        let region = interval_pair(field(c, &at, "region")?, &format!("{at}.region"))?;
-        let boxes: Vec<BoxBound> = field(c, &at, "boxes")?
+        let f = float(
+            field(fv, "validated.force", "force_bound")?,
+            "validated.force.force_bound",
+        )?;
+        let sf = ValidatedSettings {
+            force_bound: f,
+            ..s.clone()
+        };
+        sf.check()?;
+        if f <= 0.0 {
+            return Err("validated.force.force_bound must be > 0".into());
+        }
+        let fb = rational(
+            field(fv, "validated.force", "bound")?,
+            "validated.force.bound",
+        )?;
+        let stated = |p: &str| -> Result<BigRational, String> {
+            rational(
+                body.pointer(p)
+                    .ok_or_else(|| format!("validated force: the certificate has no {p}"))?,
+                p,
+            )
+        };
+        let (fbar, g1, g2) = (
+            stated("/disturbance/force/bound")?,
+            stated("/disturbance/force/gain")?,
+            stated("/disturbance/force/gain2")?,
+        );
+        if fbar > exact(f)? {
+            return Err(format!(
+                "the force budget states F̄ = {fbar}, more than the {f} N the forced enclosures hold for"
+            ));
+        }
+        let at_fbar = &spent + &g1 * &fbar + &g2 * &fbar * &fbar;
+        if at_fbar < fb {
+            return Err(format!(
+                "the force budget spends e + g1·F̄ + g2·F̄² = {at_fbar}, less than the validated forced bound {fb}"
+            ));
+        }
+        let fcovers = field(fv, "validated.force", "gaits")?
             .as_array()
-            .ok_or_else(|| format!("{at}.boxes must be a list"))?
-            .iter()
-            .enumerate()
-            .map(|(i, b)| {
-                let w = format!("{at}.boxes[{i}]");
-                Ok(BoxBound {
-                    z: interval_pair(field(b, &w, "z")?, &format!("{w}.z"))?,
-                    bound: float(field(b, &w, "bound")?, &format!("{w}.bound"))?,
-                })
-            })
-            .collect::<Result<_, String>>()?;
-        if !tiles_region(&boxes, &region)? {
+            .ok_or("validated section: force.gaits must be a list")?;
+        if fcovers.len() != prims.len() {
             return Err(format!(
-                "{at}: the boxes do not tile the region {region:?} (a gap, an overlap or a box outside)"
+                "validated section: {} forced covers for {} primitives",
+                fcovers.len(),
+                prims.len()
             ));
         }
-        let lyap: Vec<Vec<BigRational>> = prim
-            .get("lyapunov")
-            .and_then(Value::as_array)
-            .ok_or_else(|| format!("primitive {name}: no lyapunov"))?
-            .iter()
-            .map(|r| {
-                r.as_array()
-                    .ok_or_else(|| format!("primitive {name}: lyapunov rows"))?
-                    .iter()
-                    .map(|x| rational(x, "lyapunov"))
-                    .collect()
-            })
-            .collect::<Result<_, String>>()?;
-        let level = rational(field(prim, name, "level")?, "level")?;
-        let zs: Vec<BigRational> = prim
-            .get("fixed_point")
-            .and_then(Value::as_array)
-            .ok_or_else(|| format!("primitive {name}: no fixed_point"))?
-            .iter()
-            .map(|x| rational(x, "fixed_point"))
-            .collect::<Result<_, String>>()?;
-        if !basin_inside(&lyap, &level, &zs, &region)? {
-            return Err(format!(
-                "primitive {name}: its basin {{V ≤ {level}}} is not inside the validated region {region:?}"
-            ));
+        for (k, prim) in prims.iter().enumerate() {
+            let at = format!("validated.force.gaits[{k}]");
+            forced.push(recheck_cover(
+                &biped,
+                &gaits,
+                prim,
+                &fcovers[k],
+                &at,
+                &sf,
+                &fb,
+                source,
+                progress,
+            )?);
         }
-        for (i, b) in boxes.iter().enumerate() {
-            if exact(b.bound)? > e {
-                return Err(format!(
-                    "{at}.boxes[{i}]: bound {:e} exceeds the section's bound {e}",
-                    b.bound
-                ));
-            }
-        }
-        let map = RationalMap::from_json(field(prim, name, "map")?)
-            .map_err(|e| format!("primitive {name}: {e}"))?;
-        let vg = validated_gait(&biped, gait, &s)?;
-        let t = std::time::Instant::now();
-        let results: Vec<Result<(f64, bool), String>> = boxes
-            .par_iter()
-            .map(|b| {
-                let z = [
-                    Interval::new(b.z[0][0], b.z[0][1]),
-                    Interval::new(b.z[1][0], b.z[1][1]),
-                ];
-                let t = std::time::Instant::now();
-                let r = box_bound(&vg, &map, &s, z, source);
-                progress(&format!(
-                    "  {name} box {} × {}: {} ({:.1} s)",
-                    z[0],
-                    z[1],
-                    match &r {
-                        Ok((u, hit)) =>
-                            format!("residual ≤ {u:.3e}{}", if *hit { ", cached" } else { "" }),
-                        Err(e) => e.clone(),
-                    },
-                    t.elapsed().as_secs_f64()
-                ));
-                r
-            })
-            .collect();
-        let mut recomputed = 0.0f64;
-        let mut from_cache = 0;
-        for (i, r) in results.into_iter().enumerate() {
-            let (u, hit) = r.map_err(|e| format!("{at}.boxes[{i}]: {e}"))?;
-            if exact(u)? > e {
-                return Err(format!(
-                    "{at}.boxes[{i}]: the recomputed bound {u:e} exceeds the section's bound {e}"
-                ));
-            }
-            recomputed = recomputed.max(u);
-            from_cache += usize::from(hit);
-        }
-        out.push(RecheckedGait {
-            name: name.to_string(),
-            boxes: boxes.len(),
-            stated: boxes.iter().map(|b| b.bound).fold(0.0, f64::max),
-            recomputed,
-            from_cache,
-            seconds: t.elapsed().as_secs_f64(),
-        });
+        force_bound = Some((f, fb.to_string()));
     }
     Ok(Rechecked {
         bound: e.to_string(),
         gaits: out,
+        force: force_bound.map(|(f, b)| RecheckedForce {
+            force_bound: f,
+            bound: b,
+            gaits: forced,
+        }),
+    })
+}
+/// One cover of [`recheck`]: `c` (at `at` in the section) is primitive `prim`'s, its boxes tile
+/// its region, the basin lies inside the region, every stated box bound is ≤ `e`, and every
+/// box's enclosure (with `s`, forced when `s.force_bound > 0`) gives a residual ≤ `e`.
+#[allow(clippy::too_many_arguments)]
+fn recheck_cover(
+    biped: &Biped,
+    gaits: &[Gait],
+    prim: &Value,
+    c: &Value,
+    at: &str,
+    s: &ValidatedSettings,
+    e: &BigRational,
+    source: Source,
+    progress: &(dyn Fn(&str) + Sync),
+) -> Result<RecheckedGait, String> {
+    use rayon::prelude::*;
+    let name = prim.get("name").and_then(Value::as_str).unwrap_or("");
+    if c.get("name").and_then(Value::as_str) != Some(name) {
+        return Err(format!("{at}: not the cover of primitive {name:?}"));
+    }
+    let gait = gaits
+        .iter()
+        .find(|g| g.name == name)
+        .ok_or_else(|| format!("primitive {name:?} is not a built-in gait"))?;
+    let region = interval_pair(field(c, at, "region")?, &format!("{at}.region"))?;
+    let boxes: Vec<BoxBound> = field(c, at, "boxes")?
+        .as_array()
+        .ok_or_else(|| format!("{at}.boxes must be a list"))?
+        .iter()
+        .enumerate()
+        .map(|(i, b)| {
+            let w = format!("{at}.boxes[{i}]");
+            Ok(BoxBound {
+                z: interval_pair(field(b, &w, "z")?, &format!("{w}.z"))?,
+                bound: float(field(b, &w, "bound")?, &format!("{w}.bound"))?,
+            })
+        })
+        .collect::<Result<_, String>>()?;
+    if !tiles_region(&boxes, &region)? {
+        return Err(format!(
+            "{at}: the boxes do not tile the region {region:?} (a gap, an overlap or a box outside)"
+        ));
+    }
+    let lyap: Vec<Vec<BigRational>> = prim
+        .get("lyapunov")
+        .and_then(Value::as_array)
+        .ok_or_else(|| format!("primitive {name}: no lyapunov"))?
+        .iter()
+        .map(|r| {
+            r.as_array()
+                .ok_or_else(|| format!("primitive {name}: lyapunov rows"))?
+                .iter()
+                .map(|x| rational(x, "lyapunov"))
+                .collect()
+        })
+        .collect::<Result<_, String>>()?;
+    let level = rational(field(prim, name, "level")?, "level")?;
+    let zs: Vec<BigRational> = prim
+        .get("fixed_point")
+        .and_then(Value::as_array)
+        .ok_or_else(|| format!("primitive {name}: no fixed_point"))?
+        .iter()
+        .map(|x| rational(x, "fixed_point"))
+        .collect::<Result<_, String>>()?;
+    if !basin_inside(&lyap, &level, &zs, &region)? {
+        return Err(format!(
+            "primitive {name}: its basin {{V ≤ {level}}} is not inside the validated region {region:?}"
+        ));
+    }
+    for (i, b) in boxes.iter().enumerate() {
+        if exact(b.bound)? > *e {
+            return Err(format!(
+                "{at}.boxes[{i}]: bound {:e} exceeds the section's bound {e}",
+                b.bound
+            ));
+        }
+    }
+    let map = RationalMap::from_json(field(prim, name, "map")?)
+        .map_err(|e| format!("primitive {name}: {e}"))?;
+    let vg = validated_gait(biped, gait, s)?;
+    let t = std::time::Instant::now();
+    let results: Vec<Result<(f64, bool), String>> = boxes
+        .par_iter()
+        .map(|b| {
+            let z = [
+                Interval::new(b.z[0][0], b.z[0][1]),
+                Interval::new(b.z[1][0], b.z[1][1]),
+            ];
+            let t = std::time::Instant::now();
+            let r = box_bound(&vg, &map, s, z, source);
+            progress(&format!(
+                "  {name} box {} × {}: {} ({:.1} s)",
+                z[0],
+                z[1],
+                match &r {
+                    Ok((u, hit)) =>
+                        format!("residual ≤ {u:.3e}{}", if *hit { ", cached" } else { "" }),
+                    Err(e) => e.clone(),
+                },
+                t.elapsed().as_secs_f64()
+            ));
+            r
+        })
+        .collect();
+    let mut recomputed = 0.0f64;
+    let mut from_cache = 0;
+    for (i, r) in results.into_iter().enumerate() {
+        let (u, hit) = r.map_err(|e| format!("{at}.boxes[{i}]: {e}"))?;
+        if exact(u)? > *e {
+            return Err(format!(
+                "{at}.boxes[{i}]: the recomputed bound {u:e} exceeds the section's bound {e}"
+            ));
+        }
+        recomputed = recomputed.max(u);
+        from_cache += usize::from(hit);
+    }
+    Ok(RecheckedGait {
+        name: name.to_string(),
+        boxes: boxes.len(),
+        stated: boxes.iter().map(|b| b.bound).fold(0.0, f64::max),
+        recomputed,
+        from_cache,
+        seconds: t.elapsed().as_secs_f64(),
     })
 }
 

@@ -83,6 +83,18 @@ pub struct CertifyOptions {
         allow_hyphen_values = true
     )]
     pub validated_region: Option<f64>,
+    /// With `--validated-region`: also enclose the stride maps under every horizontal pelvis
+    /// force history |F(t)| ≤ F̄ (N; the differential inclusion, the same boxes again: as
+    /// long as the force-free covers), and spend the proven forced residual in the force
+    /// budget — F̄ = this bound and a validated force gain, so no link of the budget is
+    /// sampled.
+    #[arg(
+        long,
+        requires = "validated_region",
+        value_name = "F",
+        allow_hyphen_values = true
+    )]
+    pub validated_force: Option<f64>,
 }
 
 impl CertifyOptions {
@@ -100,6 +112,7 @@ impl CertifyOptions {
             sampler_timeout: 60.0,
             gaits: None,
             validated_region: None,
+            validated_force: None,
         }
     }
 }
@@ -432,7 +445,13 @@ pub fn certify(options: &CertifyOptions, progress: &dyn Progress) -> anyhow::Res
         }
     };
     let validated = match (&biped_lib, options.validated_region) {
-        (Some(b), Some(w)) => Some(validate_biped(&b.0, &mut c, w, progress)?),
+        (Some(b), Some(w)) => Some(validate_biped(
+            &b.0,
+            &mut c,
+            w,
+            options.validated_force,
+            progress,
+        )?),
         _ => None,
     };
     let delta_f = to_f64(&c.claims.delta);
@@ -442,21 +461,31 @@ pub fn certify(options: &CertifyOptions, progress: &dyn Progress) -> anyhow::Res
     };
     if let Some((v, _)) = &validated {
         body["validated"] = v.clone();
-        body["evidence"]["force_class"]["chain"] = serde_json::Value::String(
+        if v.get("force").is_some() {
+            body["evidence"]["force_class"]["chain"] = serde_json::Value::String(
+                "e + g1·F̄ ≤ δ: the arithmetic is checked by the kernel (disturbance.force); e is the VALIDATED force-free residual and e + g1·F̄ the VALIDATED residual under every horizontal pelvis force history |F(t)| ≤ F̄ (section `validated`, `force`: validated numerics, not re-checked by the kernel), both against the certified maps themselves (h = 0, g2 = 0); the measured gains under `force` are not used".into(),
+            );
+            body["evidence"]["reading"] = serde_json::Value::String(format!(
+                "the validated residuals cover every horizontal pelvis force with |F(t)| ≤ F̄ = {} N on the validated regions (no sampled link)",
+                c.claims.force.as_ref().map_or(0.0, |f| to_f64(&f.bound))
+            ));
+        } else {
+            body["evidence"]["force_class"]["chain"] = serde_json::Value::String(
             "e + h + g1·F̄ + g2·F̄² ≤ δ: the arithmetic is checked by the kernel (disturbance.force); e is the VALIDATED residual (section `validated`: validated numerics, not re-checked by the kernel) against the certified maps themselves, so h = 0; g1 and g2 (force gain) are EMPIRICAL".into(),
         );
-        body["evidence"]["reading"] = serde_json::Value::String(format!(
-            "the validated residual e^valid uses {:.2}% of δ on the validated regions; the rest covers every horizontal pelvis force with |F(t)| ≤ F̄ (given the empirical force gain: see force_class)",
-            100.0
-                * to_f64(
-                    &c.claims
-                        .force
-                        .as_ref()
-                        .map(|f| f.residual.clone())
-                        .unwrap_or_default()
-                )
-                / delta_f
-        ));
+            body["evidence"]["reading"] = serde_json::Value::String(format!(
+                "the validated residual e^valid uses {:.2}% of δ on the validated regions; the rest covers every horizontal pelvis force with |F(t)| ≤ F̄ (given the empirical force gain: see force_class)",
+                100.0
+                    * to_f64(
+                        &c.claims
+                            .force
+                            .as_ref()
+                            .map(|f| f.residual.clone())
+                            .unwrap_or_default()
+                    )
+                    / delta_f
+            ));
+        }
     }
     let public_key = seal_check_write(&body, &key, &options.out)?;
     let public = key.verifying_key().to_bytes();
@@ -550,6 +579,11 @@ fn build_biped_library(
         None => all,
         Some(names) => pick_gaits(&all, names)?,
     };
+    if let Some(f) = options.validated_force
+        && !(f.is_finite() && f > 0.0 && f <= 10.0)
+    {
+        bail!("--validated-force {f}: a force bound in (0, 10] N");
+    }
     let cache = crate::fit::Cache::new(crate::fit::Cache::default_dir());
     let t = std::time::Instant::now();
     let mut settings = BipedLibrarySettings::default();
@@ -624,6 +658,7 @@ fn validate_biped(
     b: &crate::biped::library::BipedLibrary,
     c: &mut crate::certify::Certified,
     w: f64,
+    force: Option<f64>,
     progress: &dyn Progress,
 ) -> anyhow::Result<(serde_json::Value, Vec<crate::biped::validated::GaitCover>)> {
     use crate::biped::validated::{ValidatedSettings, cover_gait, section};
@@ -680,15 +715,58 @@ fn validate_biped(
         ));
         covers.push(cover);
     }
-    let (v, eq) = section(&file, &vs, &covers).map_err(anyhow::Error::msg)?;
-    let budget = b
-        .force_budget_spending(&c.claims.delta, eq.clone(), num_rational::BigRational::from_integer(0.into()))
-        .with_context(|| {
-            format!(
-                "the validated residual e^valid = {eq} leaves nothing of δ = {} for a force (or no force gains were measured)",
-                c.claims.delta
-            )
-        })?;
+    let (mut v, eq) = section(&file, &vs, &covers).map_err(anyhow::Error::msg)?;
+    let budget = match force {
+        None => b
+            .force_budget_spending(&c.claims.delta, eq.clone(), num_rational::BigRational::from_integer(0.into()))
+            .with_context(|| {
+                format!(
+                    "the validated residual e^valid = {eq} leaves nothing of δ = {} for a force (or no force gains were measured)",
+                    c.claims.delta
+                )
+            })?,
+        Some(f) => {
+            if !(f.is_finite() && f > 0.0) {
+                bail!("--validated-force {f}: a force bound > 0 (N)");
+            }
+            // the same boxes under every force history |F(t)| ≤ F̄ (no splitting: the cover
+            // of the force-free run is the one whose residuals matter; a box that does not
+            // close under the force is an error)
+            let vf = ValidatedSettings {
+                force_bound: f,
+                ..vs.clone()
+            };
+            let mut forced = Vec::new();
+            for (k, name) in c.certificate.names.iter().enumerate() {
+                let gait = all
+                    .iter()
+                    .find(|g| &g.name == name)
+                    .with_context(|| format!("no built-in gait {name}"))?;
+                let map = RationalMap::from_json(&body["primitives"][k]["map"])
+                    .map_err(anyhow::Error::msg)?;
+                progress.line(&format!(
+                    "validated residual of {name} under every pelvis force |F(t)| ≤ {f} N (the differential inclusion) …"
+                ));
+                let line = |l: &str| progress.line(l);
+                let cover = cover_gait(&biped, gait, &map, &vf, f64::INFINITY, Some(&cache), &line)
+                    .map_err(anyhow::Error::msg)?;
+                progress.line(&format!(
+                    "  {name} forced: {} boxes ({} integrated, {} from the cache, {:.1} s), bound {:.3e}",
+                    cover.boxes.len(),
+                    cover.integrated,
+                    cover.from_cache,
+                    cover.seconds,
+                    cover.bound
+                ));
+                forced.push(cover);
+            }
+            let (fs, budget) =
+                crate::biped::validated::force_section(&vf, &forced, &eq, &c.claims.delta)
+                    .map_err(anyhow::Error::msg)?;
+            v["force"] = fs;
+            budget
+        }
+    };
     c.certificate.disturbance.force = Some(budget);
     c.claims =
         kernel::check_switching(&c.certificate, &kernel::Limits::default()).map_err(|e| {

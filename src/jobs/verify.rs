@@ -230,7 +230,10 @@ pub fn verify(options: &VerifyOptions, progress: &dyn Progress) -> anyhow::Resul
         pinned_key: o.pinned,
         key_id: o.key_id,
         claims: Claims::of(&o.verified.claims),
-        statement: o.verified.claims.statement_with(!validated.is_null()),
+        statement: o
+            .verified
+            .claims
+            .statement_with(!validated.is_null(), validated.get("force").is_some()),
         validated_bound,
         recheck,
     })
@@ -263,6 +266,24 @@ impl fmt::Display for VerifyReport {
                     "  {}: {} boxes tile the region, the basin inside it; largest bound stated {:.3e}, recomputed {:.3e} ({} from the stride cache, {:.1} s)",
                     g.name, g.boxes, g.stated, g.recomputed, g.from_cache, g.seconds
                 )?;
+            }
+            if let Some(fr) = &r.force {
+                writeln!(
+                    f,
+                    "RECHECKED under every pelvis force |F(t)| ≤ {} N: bound {} (≈ {:.3e}) holds on every box, and the budget spends it:",
+                    fr.force_bound,
+                    fr.bound,
+                    crate::rational::to_f64(
+                        &crate::rational::parse_rational(&fr.bound).unwrap_or_default()
+                    )
+                )?;
+                for g in &fr.gaits {
+                    writeln!(
+                        f,
+                        "  {}: {} boxes, largest bound stated {:.3e}, recomputed {:.3e} ({} from the stride cache, {:.1} s)",
+                        g.name, g.boxes, g.stated, g.recomputed, g.from_cache, g.seconds
+                    )?;
+                }
             }
         }
         Ok(())
