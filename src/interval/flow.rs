@@ -424,8 +424,20 @@ pub fn apriori<F: IntervalField>(field: &F, x0: &[Interval], h: f64) -> R<Option
 /// time (`x0 + tt·f(E) ⊆ E` proves existence and the enclosure on `tt` both ways, the
 /// backward flow being the flow of `−f`), or `None`.
 pub fn apriori_on<F: IntervalField>(field: &F, x0: &[Interval], tt: Interval) -> R<Option<IVec>> {
+    let f0 = field.eval(x0)?;
+    apriori_of(|x| field.eval(x), x0, &f0, tt)
+}
+
+/// The Picard iteration of [`apriori_on`] for a rate `rate(X) ⊇ {x' : x ∈ X}` (a field, or a
+/// field plus an input's box), started from `x0 + tt·f0`.
+pub(crate) fn apriori_of(
+    rate: impl Fn(&[Interval]) -> R<IVec>,
+    x0: &[Interval],
+    f0: &[Interval],
+    tt: Interval,
+) -> R<Option<IVec>> {
     debug_assert!(tt.contains(0.0));
-    let mut e = vadd(x0, &vscale(tt, &field.eval(x0)?));
+    let mut e = vadd(x0, &vscale(tt, f0));
     for _ in 0..12 {
         let infl: IVec = e
             .iter()
@@ -433,7 +445,7 @@ pub fn apriori_on<F: IntervalField>(field: &F, x0: &[Interval], tt: Interval) ->
             .collect();
         // a field that cannot be evaluated on the candidate (a domain error, a singular
         // matrix) only means no enclosure at this h
-        let Ok(f) = field.eval(&infl) else {
+        let Ok(f) = rate(&infl) else {
             return Ok(None);
         };
         let cand = vadd(x0, &vscale(tt, &f));

@@ -19,7 +19,7 @@
 use super::flow::{
     FlowError, FlowOptions, IntervalField, LohnerSet, apriori, elapsed_over, halve, step_jacobian,
 };
-use super::linalg::{IMatrix, IVec, vadd, vhull, vscale, vsubset};
+use super::linalg::{IMatrix, IVec, vadd};
 use super::tm::Tm;
 use super::{Interval, IntervalError};
 use nalgebra::DMatrix;
@@ -104,7 +104,6 @@ fn split<const K: usize>(t: &Tm<K>) -> (Tm<K>, Interval) {
 /// A box `V ⊇ x(s)` for every `s ∈ [0, h]` and every solution of the inclusion
 /// `x' ∈ f(x) + W(x)` from `x(0) ∈ x0` (Picard: `x0 + [0, h]·(f(V) + W(V)) ⊆ V`), or `None`.
 fn apriori_with_input<F: IntervalField>(field: &F, x0: &[Interval], h: f64) -> R<Option<IVec>> {
-    let tt = Interval::new(0.0, h);
     let rate = |x: &[Interval]| -> R<IVec> {
         let w = field
             .input_term(x)
@@ -114,25 +113,7 @@ fn apriori_with_input<F: IntervalField>(field: &F, x0: &[Interval], h: f64) -> R
     let Ok(r0) = rate(x0) else {
         return Ok(None);
     };
-    let mut e = vadd(x0, &vscale(tt, &r0));
-    for _ in 0..12 {
-        let infl: IVec = e
-            .iter()
-            .map(|x| x.inflate(0.1 * x.width() + 1e-15 * (1.0 + x.mag())))
-            .collect();
-        let Ok(f) = rate(&infl) else {
-            return Ok(None);
-        };
-        let cand = vadd(x0, &vscale(tt, &f));
-        if vsubset(&cand, &infl) {
-            return Ok(Some(cand));
-        }
-        e = vhull(&infl, &cand);
-        if !e.iter().all(|x| x.is_bounded()) {
-            return Ok(None);
-        }
-    }
-    Ok(None)
+    super::flow::apriori_of(rate, x0, &r0, Interval::new(0.0, h))
 }
 
 /// The input's deviation over one step: `Some((V, d))` with `V` the inclusion's a-priori box
