@@ -407,6 +407,15 @@ mod validated_certificate {
                 vec!["--validated-region", "0.2"],
                 "a half-width in (0, 0.05]",
             ),
+            (
+                vec!["--validated-region", "1.2e-2", "--validated-force", "-1e-4"],
+                "a force bound in (0, 10] N",
+            ),
+            (
+                vec!["--validated-region", "1.2e-2", "--validated-force", "NaN"],
+                "a force bound in (0, 10] N",
+            ),
+            (vec!["--validated-force", "1e-4"], "--validated-region"),
         ] {
             let o = Command::new(bin)
                 .arg("certify")
@@ -419,6 +428,227 @@ mod validated_certificate {
             assert!(!o.status.success(), "{args:?}");
             assert!(err.contains(why), "{args:?}: {err}");
             assert!(!out.exists(), "nothing written for {args:?}");
+        }
+    }
+}
+
+/// The fully validated certificate (`certificates/biped3d-validated-force.json`, `certify
+/// --gaits G0 --validated-region 1.2e-2 --validated-force 1e-4`): G0 on the same region and
+/// boxes as above (the same samples, fit and force-free enclosures), each box also enclosed
+/// under every horizontal pelvis force history |F(t)| ≤ F̄ (the differential inclusion), and
+/// the force budget's e + g1·F̄ the validated forced bound — no sampled link. (One gait: the
+/// forced enclosures cost ~25 min a box on the two cores; G1's were not computed.) Rechecked from the committed enclosures (cache only); tampered force parts
+/// refused; the forced enclosures hold the float strides under constant forces of F̄.
+mod validated_force_certificate {
+    use safeswitch::biped::validated::{
+        Source, cached_enclosure, read_settings, recheck, validated_gait,
+    };
+    use safeswitch::biped::{Biped, ConstantForce, GaitFile, StepOptions, stride};
+    use safeswitch::fit::Cache;
+    use safeswitch::interval::Interval;
+    use safeswitch::jobs::{self, verify::VerifyOptions};
+    use serde_json::{Value, json};
+
+    const CERT: &str = "certificates/biped3d-validated-force.json";
+    const PUB: &str = "certificates/biped3d-validated-force.pub";
+    const CACHE: &str = "tests/data/stride-cache";
+
+    struct Quiet;
+    impl jobs::Progress for Quiet {
+        fn line(&self, _: &str) {}
+    }
+
+    fn body() -> Value {
+        let bytes = std::fs::read(CERT).unwrap();
+        let key = safeswitch::cert::envelope::read_public_key(std::path::Path::new(PUB)).unwrap();
+        safeswitch_kernel::envelope::open_envelope(&bytes, &key).unwrap()
+    }
+
+    fn q(s: &Value) -> num_rational::BigRational {
+        safeswitch::rational::parse_rational(s.as_str().unwrap()).unwrap()
+    }
+
+    #[test]
+    fn the_kernel_accepts_it_and_the_budget_spends_the_validated_forced_bound() {
+        let r = jobs::verify::verify(
+            &VerifyOptions {
+                cert: CERT.into(),
+                pubkey: Some(PUB.into()),
+                ..Default::default()
+            },
+            &Quiet,
+        )
+        .unwrap();
+        assert_eq!(r.claims.names, ["G0"]);
+        let b = body();
+        let v = &b["validated"];
+        let f = &b["disturbance"]["force"];
+        // e = the force-free bound, h = g2 = 0, F̄ ≤ the enclosures' force bound, and
+        // e + g1·F̄ ≥ the forced bound (the kernel checked e + g1·F̄ ≤ δ)
+        assert_eq!(q(&f["residual"]), q(&v["bound"]));
+        assert_eq!(f["shift"], "0");
+        assert_eq!(f["gain2"], "0");
+        let fbar = q(&f["bound"]);
+        let enclosed: f64 = v["force"]["force_bound"].as_str().unwrap().parse().unwrap();
+        assert!(fbar <= num_rational::BigRational::from_float(enclosed).unwrap());
+        assert!(fbar > num_rational::BigRational::from_integer(0.into()));
+        assert!(q(&f["residual"]) + q(&f["gain"]) * &fbar >= q(&v["force"]["bound"]));
+        assert!(
+            q(&v["force"]["bound"]) > q(&v["bound"]),
+            "a force widens the enclosures"
+        );
+        assert!(
+            r.statement.contains("every force history at once"),
+            "{}",
+            r.statement
+        );
+        assert!(
+            b["evidence"]["force_class"]["chain"]
+                .as_str()
+                .unwrap()
+                .contains("the measured gains under `force` are not used")
+        );
+    }
+
+    #[test]
+    fn both_parts_recheck_from_the_committed_enclosures() {
+        let c = Cache::new(CACHE.into());
+        let r = recheck(&body(), Source::CacheOnly(&c), &|_| {}).unwrap();
+        let b = body();
+        let fr = r.force.as_ref().expect("the forced part rechecked");
+        for (part, stated) in [
+            (&r.gaits, &b["validated"]["gaits"]),
+            (&fr.gaits, &b["validated"]["force"]["gaits"]),
+        ] {
+            assert_eq!(part.len(), 1);
+            for (g, s) in part.iter().zip(stated.as_array().unwrap()) {
+                assert_eq!((g.boxes, g.from_cache), (4, 4));
+                let stated: f64 = s["bound"].as_str().unwrap().parse().unwrap();
+                assert_eq!(g.recomputed, stated, "{}", g.name);
+            }
+        }
+    }
+
+    fn refused(edit: impl Fn(&mut Value), why: &str) {
+        let mut b = body();
+        edit(&mut b);
+        let c = Cache::new(CACHE.into());
+        let e = recheck(&b, Source::CacheOnly(&c), &|_| {}).unwrap_err();
+        assert!(e.contains(why), "expected {why:?} in: {e}");
+    }
+
+    #[test]
+    fn a_tampered_force_part_is_refused() {
+        // the budget claims a larger force than the enclosures hold for
+        refused(
+            |b| b["disturbance"]["force"]["bound"] = json!("1/1000"),
+            "more than the",
+        );
+        // the budget's gain lowered: e + g1·F̄ below the forced bound
+        refused(
+            |b| b["disturbance"]["force"]["gain"] = json!("1/1000000"),
+            "less than the validated forced bound",
+        );
+        // the forced bound lowered below its boxes'
+        refused(
+            |b| b["validated"]["force"]["bound"] = json!("1/1000000000"),
+            "exceeds the section's bound",
+        );
+        // a forced box dropped
+        refused(
+            |b| {
+                b["validated"]["force"]["gaits"][0]["boxes"]
+                    .as_array_mut()
+                    .unwrap()
+                    .pop();
+            },
+            "do not tile",
+        );
+        // the enclosures claimed for a larger force: there are none for it
+        refused(
+            |b| b["validated"]["force"]["force_bound"] = json!("2e-4"),
+            "no enclosure of the box",
+        );
+        // every forced bound lowered consistently: the recomputation catches it
+        refused(
+            |b| {
+                let v = &mut b["validated"]["force"];
+                v["bound"] = json!("1/100000000");
+                for g in v["gaits"].as_array_mut().unwrap() {
+                    for x in g["boxes"].as_array_mut().unwrap() {
+                        x["bound"] = json!("1e-9");
+                    }
+                }
+                b["disturbance"]["force"]["gain"] = json!("1");
+            },
+            "the recomputed bound",
+        );
+    }
+
+    /// A forced enclosure holds the float strides from a 5 × 5 grid of its box under constant
+    /// pelvis forces of magnitude F̄ in 8 directions (and none), and is wider than the
+    /// force-free enclosure of the same box.
+    #[test]
+    fn a_forced_enclosure_holds_the_float_strides_under_the_force() {
+        let biped = Biped::builtin();
+        let (_, gaits) = GaitFile::builtin().gaits(&biped).unwrap();
+        let g = &gaits[0];
+        let b = body();
+        let v = &b["validated"];
+        let s = read_settings(&v["settings"]).unwrap();
+        let f: f64 = v["force"]["force_bound"].as_str().unwrap().parse().unwrap();
+        let sf = safeswitch::biped::validated::ValidatedSettings {
+            force_bound: f,
+            ..s.clone()
+        };
+        let zb = |k: usize, i: usize| -> f64 {
+            v["force"]["gaits"][0]["boxes"][2]["z"][k][i]
+                .as_str()
+                .unwrap()
+                .parse()
+                .unwrap()
+        };
+        let z = [
+            Interval::new(zb(0, 0), zb(0, 1)),
+            Interval::new(zb(1, 0), zb(1, 1)),
+        ];
+        let cache = Cache::new(CACHE.into());
+        let forced = cached_enclosure(&validated_gait(&biped, g, &sf).unwrap(), &sf, z, &cache)
+            .expect("the committed forced enclosure");
+        let free = cached_enclosure(&validated_gait(&biped, g, &s).unwrap(), &s, z, &cache)
+            .expect("the committed force-free enclosure");
+        let n = 5;
+        let at = |k: usize, i: usize| z[k].lo() + (i as f64 / (n - 1) as f64) * z[k].width();
+        for i in 0..n {
+            for j in 0..n {
+                let p = [at(0, i), at(1, j)];
+                let e = forced.at(p);
+                let e0 = free.at(p);
+                for k in 0..=8 {
+                    let a = std::f64::consts::FRAC_PI_4 * k as f64;
+                    let m = if k == 8 { 0.0 } else { f };
+                    let x = stride(
+                        &biped,
+                        &g.steps,
+                        p,
+                        &ConstantForce([m * a.cos(), m * a.sin()]),
+                        &StepOptions::default(),
+                    )
+                    .unwrap()
+                    .z;
+                    for c in 0..2 {
+                        assert!(
+                            e[c].contains(x[c]),
+                            "{p:?}, force {k}: component {c} = {} outside {:?}",
+                            x[c],
+                            e[c]
+                        );
+                    }
+                }
+                for c in 0..2 {
+                    assert!(e[c].width() > e0[c].width(), "{p:?} component {c}");
+                }
+            }
         }
     }
 }

@@ -96,7 +96,7 @@ impl VerifiedClaims {
             s.push_str(&format!(
                 ";\nwith the stated fit residual e = {}, fixed-point shift h = {} and force gain\n\
                  β(F̄) = {}·F̄ + {}·F̄² ({}), that covers the true\n\
-                 maps under every horizontal pelvis force with |F(t)| ≤ F̄ = {} N ≈ {:.3} N at every\n\
+                 maps under every horizontal pelvis force with |F(t)| ≤ F̄ = {} N ≈ {} N at every\n\
                  instant (e + h + β(F̄) ≤ δ, checked exactly)",
                 f.residual,
                 f.shift,
@@ -112,7 +112,14 @@ impl VerifiedClaims {
                     "measured, not checked: see `evidence`"
                 },
                 f.bound,
-                ratio_f64(&f.bound)
+                {
+                    let x = ratio_f64(&f.bound);
+                    if x >= 0.01 {
+                        format!("{x:.3}")
+                    } else {
+                        format!("{x:.3e}")
+                    }
+                }
             ));
         }
         s.push_str(&format!(

@@ -199,6 +199,23 @@ pub struct ValidatedEvidence {
     pub bound: String,
     pub bound_approx: f64,
     pub gaits: Vec<ValidatedRow>,
+    /// With `--validated-force`: the certified F̄ (N) and the forced covers.
+    pub force_bound: Option<f64>,
+    pub force_gaits: Vec<ValidatedRow>,
+}
+
+fn rows(covers: &[crate::biped::validated::GaitCover]) -> Vec<ValidatedRow> {
+    covers
+        .iter()
+        .map(|c| ValidatedRow {
+            name: c.name.clone(),
+            boxes: c.boxes.len(),
+            integrated: c.integrated,
+            from_cache: c.from_cache,
+            seconds: c.seconds,
+            bound: c.bound,
+        })
+        .collect()
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -459,7 +476,7 @@ pub fn certify(options: &CertifyOptions, progress: &dyn Progress) -> anyhow::Res
         None => crate::cert::body::body(&lib, &c),
         Some(b) => b.0.body(&c),
     };
-    if let Some((v, _)) = &validated {
+    if let Some((v, _, _)) = &validated {
         body["validated"] = v.clone();
         if v.get("force").is_some() {
             body["evidence"]["force_class"]["chain"] = serde_json::Value::String(
@@ -539,24 +556,17 @@ pub fn certify(options: &CertifyOptions, progress: &dyn Progress) -> anyhow::Res
         diagnostics,
         biped,
         sampled: None,
-        validated: validated.map(|(_, covers)| ValidatedEvidence {
+        validated: validated.map(|(_, covers, forced)| ValidatedEvidence {
+            force_bound: (!forced.is_empty())
+                .then(|| c.claims.force.as_ref().map_or(0.0, |f| to_f64(&f.bound))),
+            force_gaits: rows(&forced),
             bound: c
                 .claims
                 .force
                 .as_ref()
                 .map_or_else(String::new, |f| f.residual.to_string()),
             bound_approx: covers.iter().map(|c| c.bound).fold(0.0, f64::max),
-            gaits: covers
-                .iter()
-                .map(|c| ValidatedRow {
-                    name: c.name.clone(),
-                    boxes: c.boxes.len(),
-                    integrated: c.integrated,
-                    from_cache: c.from_cache,
-                    seconds: c.seconds,
-                    bound: c.bound,
-                })
-                .collect(),
+            gaits: rows(&covers),
         }),
         certificate: options.out.clone(),
         public_key,
@@ -660,7 +670,11 @@ fn validate_biped(
     w: f64,
     force: Option<f64>,
     progress: &dyn Progress,
-) -> anyhow::Result<(serde_json::Value, Vec<crate::biped::validated::GaitCover>)> {
+) -> anyhow::Result<(
+    serde_json::Value,
+    Vec<crate::biped::validated::GaitCover>,
+    Vec<crate::biped::validated::GaitCover>,
+)> {
     use crate::biped::validated::{ValidatedSettings, cover_gait, section};
     use crate::biped::{Biped, GaitFile};
     use crate::interval::biped::RationalMap;
@@ -716,6 +730,7 @@ fn validate_biped(
         covers.push(cover);
     }
     let (mut v, eq) = section(&file, &vs, &covers).map_err(anyhow::Error::msg)?;
+    let mut forced_covers = Vec::new();
     let budget = match force {
         None => b
             .force_budget_spending(&c.claims.delta, eq.clone(), num_rational::BigRational::from_integer(0.into()))
@@ -764,6 +779,7 @@ fn validate_biped(
                 crate::biped::validated::force_section(&vf, &forced, &eq, &c.claims.delta)
                     .map_err(anyhow::Error::msg)?;
             v["force"] = fs;
+            forced_covers = forced;
             budget
         }
     };
@@ -772,7 +788,11 @@ fn validate_biped(
         kernel::check_switching(&c.certificate, &kernel::Limits::default()).map_err(|e| {
             anyhow::anyhow!("the kernel refused the validated force budget (a producer bug): {e}")
         })?;
-    Ok((crate::cert::body::stringify_floats(v), covers))
+    Ok((
+        crate::cert::body::stringify_floats(v),
+        covers,
+        forced_covers,
+    ))
 }
 
 /// `certify --sampler CMD --library FILE` or `certify --samples ROWS --library FILE`.
@@ -1003,10 +1023,20 @@ impl CertifyReport {
         if let Some(fc) = &self.claims.force {
             writeln!(
                 f,
-                "force class: every horizontal pelvis force with |F(t)| ≤ F̄ = {:.3} N at every instant \
+                "force class: every horizontal pelvis force with |F(t)| ≤ F̄ = {} N at every instant \
                  (e + h + g1·F̄ + g2·F̄² ≤ δ checked by the kernel; {})",
-                fc.bound_newtons,
-                if self.validated.is_some() {
+                if fc.bound_newtons >= 0.01 {
+                    format!("{:.3}", fc.bound_newtons)
+                } else {
+                    format!("{:.3e}", fc.bound_newtons)
+                },
+                if self
+                    .validated
+                    .as_ref()
+                    .is_some_and(|v| v.force_bound.is_some())
+                {
+                    "e and e + g1·F̄ validated (below), h = g2 = 0: no link sampled"
+                } else if self.validated.is_some() {
                     "e validated (below), h = 0, g1, g2 empirical"
                 } else {
                     "e, h, g1, g2 empirical"
@@ -1136,6 +1166,19 @@ impl fmt::Display for CertifyReport {
                     "  {}: {} boxes ({} integrated, {} from the stride cache, {:.1} s), bound {:.3e}",
                     g.name, g.boxes, g.integrated, g.from_cache, g.seconds, g.bound
                 )?;
+            }
+            if let Some(fb) = v.force_bound {
+                writeln!(
+                    f,
+                    "validated residual under every horizontal pelvis force |F(t)| ≤ {fb:.3e} N (the differential inclusion; e + g1·F̄ spends it):"
+                )?;
+                for g in &v.force_gaits {
+                    writeln!(
+                        f,
+                        "  {}: {} boxes ({} integrated, {} from the stride cache, {:.1} s), bound {:.3e}",
+                        g.name, g.boxes, g.integrated, g.from_cache, g.seconds, g.bound
+                    )?;
+                }
             }
         }
         writeln!(f)?;
