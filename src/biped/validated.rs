@@ -453,10 +453,8 @@ pub fn force_section(
 ) -> Result<(Value, safeswitch_kernel::ForceBudget), String> {
     use crate::rational::to_f64;
     let f = vf.force_bound;
-    if !(f.is_finite() && f > 0.0) {
-        return Err(format!("a force bound {f} N: must be > 0"));
-    }
-    let fq = super::library::rational_below(f)?;
+    // refuses a bound that is not a positive finite number
+    let fq = super::library::rational_below(f).map_err(|e| format!("the force bound: {e}"))?;
     let b = forced.iter().map(|c| c.bound).fold(0.0, f64::max);
     let bq = super::library::rational_above(b)?;
     let zero = BigRational::zero();
@@ -764,6 +762,7 @@ pub fn recheck(
         }),
     })
 }
+
 /// One cover of [`recheck`]: `c` (at `at` in the section) is primitive `prim`'s, its boxes tile
 /// its region, the basin lies inside the region, every stated box bound is ≤ `e`, and every
 /// box's enclosure (with `s`, forced when `s.force_bound > 0`) gives a residual ≤ `e`.

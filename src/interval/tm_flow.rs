@@ -103,17 +103,22 @@ fn split<const K: usize>(t: &Tm<K>) -> (Tm<K>, Interval) {
 
 /// A box `V ⊇ x(s)` for every `s ∈ [0, h]` and every solution of the inclusion
 /// `x' ∈ f(x) + W(x)` from `x(0) ∈ x0` (Picard: `x0 + [0, h]·(f(V) + W(V)) ⊆ V`), or `None`.
-fn apriori_with_input<F: IntervalField>(field: &F, x0: &[Interval], h: f64) -> R<Option<IVec>> {
+fn apriori_with_input<F: IntervalField>(
+    field: &F,
+    x0: &[Interval],
+    w0: &[Interval],
+    h: f64,
+) -> R<Option<IVec>> {
     let rate = |x: &[Interval]| -> R<IVec> {
         let w = field
             .input_term(x)
             .unwrap_or_else(|| Ok(vec![Interval::ZERO; x.len()]))?;
         Ok(vadd(&field.eval(x)?, &w))
     };
-    let Ok(r0) = rate(x0) else {
+    let Ok(f0) = field.eval(x0) else {
         return Ok(None);
     };
-    super::flow::apriori_of(rate, x0, &r0, Interval::new(0.0, h))
+    super::flow::apriori_of(rate, x0, &vadd(&f0, w0), Interval::new(0.0, h))
 }
 
 /// The input's deviation over one step: `Some((V, d))` with `V` the inclusion's a-priori box
@@ -139,14 +144,17 @@ pub fn input_deviation<F: IntervalField>(
     x0: &[Interval],
     h: f64,
 ) -> R<Option<(IVec, Vec<f64>)>> {
-    if field.input_term(x0).is_none() {
-        return Ok(None);
-    }
     let no_box = || IntervalError::Domain {
         op: "an a-priori box of the inclusion with the input",
         arg: Interval::point(h),
     };
-    let v = apriori_with_input(field, x0, h)?.ok_or_else(no_box)?;
+    // the input over the start box also starts the Picard iteration (computed once)
+    let w0 = match field.input_term(x0) {
+        None => return Ok(None),
+        Some(Err(_)) => return Err(no_box()),
+        Some(Ok(w0)) => w0,
+    };
+    let v = apriori_with_input(field, x0, &w0, h)?.ok_or_else(no_box)?;
     let w = field.input_term(&v).ok_or_else(no_box)??;
     let j = field.jacobian(&v)?;
     let n = x0.len();

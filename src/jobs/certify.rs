@@ -686,7 +686,8 @@ fn validate_biped(
     let delta = to_f64(&c.claims.delta);
     let target = b.settings.max_residual_share * delta;
     let cache = crate::fit::Cache::new(crate::fit::Cache::default_dir());
-    let mut covers = Vec::new();
+    // each primitive's gait and certified map, for the force-free and the forced covers
+    let mut primitives = Vec::new();
     for (k, name) in c.certificate.names.iter().enumerate() {
         let gait = all
             .iter()
@@ -694,6 +695,23 @@ fn validate_biped(
             .with_context(|| format!("no built-in gait {name}"))?;
         let map =
             RationalMap::from_json(&body["primitives"][k]["map"]).map_err(anyhow::Error::msg)?;
+        primitives.push((gait, map));
+    }
+    let done = |what: &str, cover: &crate::biped::validated::GaitCover| {
+        progress.line(&format!(
+            "  {} {what}: {} boxes ({} integrated, {} from the cache, {:.1} s), bound {:.3e}",
+            cover.name,
+            cover.boxes.len(),
+            cover.integrated,
+            cover.from_cache,
+            cover.seconds,
+            cover.bound
+        ))
+    };
+    let line = |l: &str| progress.line(l);
+    let mut covers = Vec::new();
+    for (k, (gait, map)) in primitives.iter().enumerate() {
+        let name = &gait.name;
         progress.line(&format!(
             "validated residual of {name}: covering z* ± {w:e} with boxes of radius ≤ {:e} (degree-{} Taylor models; target {target:.3e} = {}·δ; stride cache {}) …",
             vs.radius,
@@ -701,8 +719,7 @@ fn validate_biped(
             b.settings.max_residual_share,
             cache.dir().display()
         ));
-        let line = |l: &str| progress.line(l);
-        let cover = cover_gait(&biped, gait, &map, &vs, target, Some(&cache), &line)
+        let cover = cover_gait(&biped, gait, map, &vs, target, Some(&cache), &line)
             .map_err(anyhow::Error::msg)?;
         let region = cover.region;
         let basin = &c.certificate.primitives[k];
@@ -719,14 +736,7 @@ fn validate_biped(
                 basin.level
             );
         }
-        progress.line(&format!(
-            "  {name}: {} boxes ({} integrated, {} from the cache, {:.1} s), e^valid = {:.3e}",
-            cover.boxes.len(),
-            cover.integrated,
-            cover.from_cache,
-            cover.seconds,
-            cover.bound
-        ));
+        done("force-free", &cover);
         covers.push(cover);
     }
     let (mut v, eq) = section(&file, &vs, &covers).map_err(anyhow::Error::msg)?;
@@ -741,9 +751,6 @@ fn validate_biped(
                 )
             })?,
         Some(f) => {
-            if !(f.is_finite() && f > 0.0) {
-                bail!("--validated-force {f}: a force bound > 0 (N)");
-            }
             // the same boxes under every force history |F(t)| ≤ F̄ (no splitting: the cover
             // of the force-free run is the one whose residuals matter; a box that does not
             // close under the force is an error)
@@ -752,27 +759,14 @@ fn validate_biped(
                 ..vs.clone()
             };
             let mut forced = Vec::new();
-            for (k, name) in c.certificate.names.iter().enumerate() {
-                let gait = all
-                    .iter()
-                    .find(|g| &g.name == name)
-                    .with_context(|| format!("no built-in gait {name}"))?;
-                let map = RationalMap::from_json(&body["primitives"][k]["map"])
-                    .map_err(anyhow::Error::msg)?;
+            for (gait, map) in &primitives {
                 progress.line(&format!(
-                    "validated residual of {name} under every pelvis force |F(t)| ≤ {f} N (the differential inclusion) …"
+                    "validated residual of {} under every pelvis force |F(t)| ≤ {f} N (the differential inclusion) …",
+                    gait.name
                 ));
-                let line = |l: &str| progress.line(l);
-                let cover = cover_gait(&biped, gait, &map, &vf, f64::INFINITY, Some(&cache), &line)
+                let cover = cover_gait(&biped, gait, map, &vf, f64::INFINITY, Some(&cache), &line)
                     .map_err(anyhow::Error::msg)?;
-                progress.line(&format!(
-                    "  {name} forced: {} boxes ({} integrated, {} from the cache, {:.1} s), bound {:.3e}",
-                    cover.boxes.len(),
-                    cover.integrated,
-                    cover.from_cache,
-                    cover.seconds,
-                    cover.bound
-                ));
+                done("forced", &cover);
                 forced.push(cover);
             }
             let (fs, budget) =
