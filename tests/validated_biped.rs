@@ -433,12 +433,12 @@ mod validated_certificate {
 }
 
 /// The fully validated certificate (`certificates/biped3d-validated-force.json`, `certify
-/// --gaits G0 --validated-region 1.2e-2 --validated-force 1e-4`): G0 on the same region and
-/// boxes as above (the same samples, fit and force-free enclosures), each box also enclosed
-/// under every horizontal pelvis force history |F(t)| ≤ F̄ (the differential inclusion), and
-/// the force budget's e + g1·F̄ the validated forced bound — no sampled link. (One gait: the
-/// forced enclosures cost ~25 min a box on the two cores; G1's were not computed.) Rechecked from the committed enclosures (cache only); tampered force parts
-/// refused; the forced enclosures hold the float strides under constant forces of F̄.
+/// --gaits G0,G1 --validated-region 1.2e-2 --validated-force 1e-4`): the two gaits on the same
+/// regions and boxes as above (the same samples, fits and force-free enclosures), each box also
+/// enclosed under every horizontal pelvis force history |F(t)| ≤ F̄ (the differential
+/// inclusion), and the force budget's e + g1·F̄ the validated forced bound — no sampled link.
+/// Rechecked from the committed enclosures (cache only); tampered force parts refused; the
+/// forced enclosures hold the float strides under constant forces of F̄.
 mod validated_force_certificate {
     use safeswitch::biped::validated::{
         Source, cached_enclosure, read_settings, recheck, validated_gait,
@@ -479,7 +479,7 @@ mod validated_force_certificate {
             &Quiet,
         )
         .unwrap();
-        assert_eq!(r.claims.names, ["G0"]);
+        assert_eq!(r.claims.names, ["G0", "G1"]);
         let b = body();
         let v = &b["validated"];
         let f = &b["disturbance"]["force"];
@@ -520,7 +520,7 @@ mod validated_force_certificate {
             (&r.gaits, &b["validated"]["gaits"]),
             (&fr.gaits, &b["validated"]["force"]["gaits"]),
         ] {
-            assert_eq!(part.len(), 1);
+            assert_eq!(part.len(), 2);
             for (g, s) in part.iter().zip(stated.as_array().unwrap()) {
                 assert_eq!((g.boxes, g.from_cache), (4, 4));
                 let stated: f64 = s["bound"].as_str().unwrap().parse().unwrap();
