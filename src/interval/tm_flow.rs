@@ -91,7 +91,7 @@ impl<const K: usize> TmSet<K> {
 
 /// `T = P + w` with `P` of point coefficients and `w` an interval holding the widths of `T`'s
 /// coefficients over the box (each `(c − mid c)·range(ζ^α)`) and its remainder.
-fn split<const K: usize>(t: &Tm<K>) -> (Tm<K>, Interval) {
+pub(crate) fn split<const K: usize>(t: &Tm<K>) -> (Tm<K>, Interval) {
     let s = t.sweep();
     let c0 = s.c[0];
     let m = Interval::point(c0.mid());
@@ -436,9 +436,112 @@ pub fn tm_advance<const K: usize, F: TmField<K>>(
     })
 }
 
+/// A field with its input removed (`x' = f(x)`): the input-free flow the error part's
+/// Jacobian and the polynomial part's image are taken of, the input's effect added apart.
+struct InputFree<'f, F>(&'f F);
+
+impl<F: IntervalField> IntervalField for InputFree<'_, F> {
+    fn dim(&self) -> usize {
+        self.0.dim()
+    }
+    fn eval(&self, x: &[Interval]) -> R<IVec> {
+        self.0.eval(x)
+    }
+    fn jacobian(&self, x: &[Interval]) -> R<IMatrix> {
+        self.0.jacobian(x)
+    }
+    fn second_derivative(&self, x: &[Interval], u: &[Interval], v: &[Interval]) -> Option<R<IVec>> {
+        self.0.second_derivative(x, u, v)
+    }
+    fn taylor_order(&self) -> usize {
+        self.0.taylor_order()
+    }
+    fn taylor(&self, x: &[Interval], order: usize) -> Option<R<Vec<IVec>>> {
+        self.0.taylor(x, order)
+    }
+    fn taylor_jacobian(
+        &self,
+        hull: &[Interval],
+        e: &[Interval],
+        w: &IMatrix,
+        h: f64,
+    ) -> Option<R<IMatrix>> {
+        self.0.taylor_jacobian(hull, e, w, h)
+    }
+    fn clock_rate(&self, x: &[Interval]) -> Option<R<Interval>> {
+        self.0.clock_rate(x)
+    }
+}
+
+impl<const K: usize, F: TmField<K>> TmField<K> for InputFree<'_, F> {
+    fn taylor_models(&self, x: &[Tm<K>], order: usize) -> R<Vec<Vec<Tm<K>>>> {
+        self.0.taylor_models(x, order)
+    }
+}
+
+/// [`tm_advance`] on a set, keeping its error part: every trajectory from a point
+/// `P(ζ) + B r` of the set, advanced by its own `τ ∈ τ(ζ)` (`0 ≤ τ ≤ τ̄`), lies in the
+/// returned set (`proofs/validated-numerics.md` §15). The polynomial part is the input-free
+/// image of `P(ζ)` ([`tm_advance`] on `P`), the error part `J B r` with `J ∋ D_xφ(s, y)` for
+/// `s ∈ [0, τ̄]` and `y` in the hull (mean value: the segment from `P(ζ)` to the point lies in
+/// the hull, both end at the same `τ`), plus the input's deviation over `[0, τ̄]` from the
+/// hull ([`input_deviation`]). Advancing the models instead ([`tm_advance`] on
+/// [`TmSet::models`]) puts the error part into per-component remainders, forgetting how the
+/// components' errors are correlated — which matters when a later field depends on two
+/// components whose errors cancel (the event controller's correction, §15).
+pub fn tm_advance_set<const K: usize, F: TmField<K>>(
+    field: &F,
+    set: &TmSet<K>,
+    tau: Tm<K>,
+    h_try: f64,
+    tol: f64,
+) -> R<(TmSet<K>, Interval)> {
+    let tb = tau.bound();
+    if tb.lo() < 0.0 || !tb.is_bounded() {
+        return Err(IntervalError::Domain {
+            op: "a non-negative partial step",
+            arg: tb,
+        });
+    }
+    let free = InputFree(field);
+    let (y, _) = tm_advance(&free, &set.p, tau, h_try, tol)?;
+    let hull = set.hull();
+    let no_box = || IntervalError::Domain {
+        op: "an a-priori box of a partial step from the set's hull",
+        arg: tb,
+    };
+    let h = tb.hi();
+    let e = apriori(&free, &hull, h)?.ok_or_else(no_box)?;
+    let m = free.jacobian(&e)?;
+    let w = super::flow::apriori_variational(&m, h).ok_or_else(no_box)?;
+    let j = super::flow::flow_jacobian(&free, &hull, &e, &m, &w, Interval::new(0.0, h))?;
+    let n = y.len();
+    let (p, mut err): (Vec<_>, Vec<_>) = y.iter().map(split).unzip();
+    // the input: its deviation over a part of length ≤ τ̄ bounds every trajectory's
+    let e = match input_deviation(field, &hull, h)? {
+        Some((v, d)) => {
+            err = vadd(&err, &symmetric(&d));
+            v
+        }
+        None => e,
+    };
+    let ab = j.mul(&IMatrix::from_f64(&set.basis));
+    let (basis, r) = match LohnerSet::wrap_qr(&ab, &set.r, &err) {
+        Some(qr) => qr,
+        None => (DMatrix::identity(n, n), vadd(&ab.mul_vec(&set.r), &err)),
+    };
+    if !r.iter().all(|x| x.is_bounded()) {
+        return Err(IntervalError::Singular(
+            "unbounded error part in the Taylor-model set".into(),
+        ));
+    }
+    Ok((TmSet { p, basis, r }, elapsed_over(field, &e, tb)?))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::interval::linalg::vdot;
     use crate::interval::rbd::{IDual, IReal};
     use crate::interval::tape::{Tape, record};
     use proptest::prelude::*;
@@ -740,6 +843,99 @@ mod tests {
         }
     }
 
+    /// `x₀' = x₁ − x₀, x₁' = 0`: `x₁` is held (as the biped's second step holds the
+    /// pre-impact velocities its correction reads) and `x₀` relaxes to it; an error along
+    /// `(1, 1)` is an equilibrium direction, so it stays along `(1, 1)` exactly.
+    fn relax<T: IReal>(x: &[T]) -> R<Vec<T>> {
+        Ok(vec![x[1] - x[0], T::cst(0.0)])
+    }
+
+    fn relax_exact(x: [f64; 2], t: f64) -> [f64; 2] {
+        [x[1] + (x[0] - x[1]) * (-t).exp(), x[1]]
+    }
+
+    struct Relax(Tape);
+
+    impl IntervalField for Relax {
+        fn dim(&self) -> usize {
+            2
+        }
+        fn eval(&self, x: &[Interval]) -> R<IVec> {
+            relax(x)
+        }
+        fn jacobian(&self, x: &[Interval]) -> R<IMatrix> {
+            let d: Vec<IDual<2>> = (0..2).map(|j| IDual::var(x[j], j)).collect();
+            let f = relax(&d)?;
+            Ok(IMatrix::from_fn(2, 2, |i, j| f[i].d[j]))
+        }
+        fn taylor_order(&self) -> usize {
+            8
+        }
+        fn taylor(&self, x: &[Interval], order: usize) -> Option<R<Vec<IVec>>> {
+            Some(self.0.solution_coefficients(x, order))
+        }
+    }
+
+    impl<const K: usize> TmField<K> for Relax {
+        fn taylor_models(&self, x: &[Tm<K>], order: usize) -> R<Vec<Vec<Tm<K>>>> {
+            self.0.solution_coefficients_of(x, order)
+        }
+    }
+
+    /// The width of `x₀ − x₁` over a set's error part `B r`: `Σⱼ (B₀ⱼ − B₁ⱼ) rⱼ`.
+    fn difference_width<const K: usize>(set: &TmSet<K>) -> f64 {
+        let b = IMatrix::from_f64(&set.basis);
+        let g: Vec<Interval> = (0..2).map(|j| b[(0, j)] - b[(1, j)]).collect();
+        vdot(&g, &set.r).width()
+    }
+
+    /// [`tm_advance_set`] by a model step length: the points `P(ζ) + B r` (the error part's
+    /// extremes along `(1, 1)`) advanced exactly by their own `τ(ζ)` lie in the result, and the
+    /// error part stays along `(1, 1)` (`x₀ − x₁` narrow over it), where advancing the models
+    /// ([`tm_advance`] on [`TmSet::models`]) makes the two components' errors independent.
+    #[test]
+    fn advancing_a_set_keeps_its_errors_correlated() {
+        let field = Relax(record(2, &[false, false], relax).unwrap());
+        let z = boxed([0.4, 0.7], 0.01);
+        let d = 1e-3;
+        let s = std::f64::consts::FRAC_1_SQRT_2;
+        let set = TmSet::<4> {
+            p: vec![Tm::var(z[0], 0), Tm::var(z[1], 1)],
+            basis: DMatrix::from_row_slice(2, 2, &[s, -s, s, s]),
+            r: vec![Interval::new(-d, d), Interval::ZERO],
+        };
+        let tau = Tm::constant(Interval::point(0.02)) + Tm::var(Interval::centered(0.0, 0.005), 0);
+        let (adv, el) = tm_advance_set(&field, &set, tau, 1.0 / 64.0, 1e-12).unwrap();
+        assert!(el.contains(0.015) && el.contains(0.025), "{el:?}");
+        for zeta in [[0.0, 0.0], [1.0, -1.0], [-1.0, 1.0], [0.3, -0.6]] {
+            let c = point_of(&z, zeta);
+            let e = adv.at(zeta);
+            for a in [-d, 0.0, d] {
+                let x = relax_exact([c[0] + s * a, c[1] + s * a], tau.eval(zeta).mid());
+                assert!(
+                    (0..2).all(|i| e[i].inflate(1e-14).contains(x[i])),
+                    "ζ {zeta:?}, r₀ = {a}: {e:?} misses {x:?}"
+                );
+            }
+        }
+        let kept = difference_width(&adv);
+        let (ym, _) = tm_advance(&field, &set.models(), tau, 1.0 / 64.0, 1e-12).unwrap();
+        let lost = (ym[0].rem - ym[1].rem).width();
+        // the set: the Jacobian over s ∈ [0, τ̄] (width ~τ̄) is the only loss (measured
+        // 0.035 d); the models: 2·(2 d/√2) = 2.83 d (measured 2.90 d)
+        assert!(
+            kept < 0.05 * d,
+            "x₀ − x₁ over the set's error part: {kept:e}"
+        );
+        assert!(
+            lost > 2.5 * d,
+            "x₀ − x₁ over the models' remainders: {lost:e}"
+        );
+        // a step length that may be negative is refused
+        let neg = Tm::constant(Interval::point(0.002)) + Tm::var(Interval::centered(0.0, 0.005), 0);
+        assert!(tm_advance_set(&field, &set, neg, 1.0 / 64.0, 1e-12).is_err());
+    }
+
     /// Bounded inputs (`IntervalField::input_term`): the inclusion `x' ∈ f(x) + b·[−ū, ū]`.
     mod input {
         use super::*;
@@ -930,6 +1126,44 @@ mod tests {
                 worst_factor > 1.0 - 1e-3 && worst_factor < 2.0,
                 "enclosure width / exact reachable extent = {worst_factor}"
             );
+        }
+
+        /// [`tm_advance_set`] with an input: from a set with an error part, the oscillator
+        /// advanced by `τ(ζ)` under the constant inputs `±ū` (the extremes of a short step)
+        /// lies in the result, which is wider than the input-free advance by about `2ū τ̄`
+        /// in `v`, while `±2.5ū` leaves it.
+        #[test]
+        fn advancing_a_set_under_an_input_holds_the_forced_points() {
+            let ubar = 0.1;
+            let z = boxed([0.5, -0.2], 1e-3);
+            let set = flow(&Forced::osc(0.0), z, 0.25);
+            let tau =
+                Tm::constant(Interval::point(0.1)) + Tm::var(Interval::centered(0.0, 0.02), 1);
+            let forced = Forced::osc(ubar);
+            let (adv, _) = tm_advance_set(&forced, &set, tau, 1.0 / 64.0, 1e-12).unwrap();
+            let (free, _) =
+                tm_advance_set(&Forced::osc(0.0), &set, tau, 1.0 / 64.0, 1e-12).unwrap();
+            for zeta in [[0.0, 0.0], [1.0, 1.0], [-1.0, 0.4]] {
+                let x0 = simulate(osc_f, point_of(&z, zeta), 0.25, &[0.0]);
+                let t = tau.eval(zeta).mid();
+                let e = adv.at(zeta);
+                for dir in [1.0, -1.0] {
+                    let x = simulate(osc_f, x0, t, &[dir * ubar]);
+                    assert!(
+                        (0..2).all(|i| e[i].inflate(1e-12).contains(x[i])),
+                        "ζ {zeta:?}, u = {dir}ū: {e:?} misses {x:?}"
+                    );
+                    let x = simulate(osc_f, x0, t, &[dir * 2.5 * ubar]);
+                    assert!(!e[1].contains(x[1]), "2.5ū stays inside: {e:?} vs {x:?}");
+                }
+                let extra = e[1].width() - free.at(zeta)[1].width();
+                let tbar = tau.bound().hi();
+                assert!(
+                    extra > 2.0 * ubar * tbar && extra < 2.5 * ubar * tbar,
+                    "the input widens v by {extra:e} (2ū τ̄ = {:e})",
+                    2.0 * ubar * tbar
+                );
+            }
         }
 
         /// An input term of zero changes nothing: the same set as the input-free flow.

@@ -15,9 +15,14 @@
 //! 15×15 solves are on models ([`solve_models`]); the second step's correction reads the
 //! post-impact configuration and velocity map as models (the tape's post-impact inputs,
 //! [`WithPost`]).
+//!
+//! Under a force (§15) the state stays a set across the events ([`tm_advance_set`]) and the
+//! impact ([`after_impact`]), so that the post-impact velocities and the pre-impact ones the
+//! second correction reads share one error; force-free each phase restarts from the models.
 
 use super::*;
-use crate::interval::tm_flow::tm_advance;
+use crate::interval::linalg::{IMatrix, vdot};
+use crate::interval::tm_flow::{TmSet, split, tm_advance, tm_advance_set};
 
 /// The polynomial part with point coefficients (midpoints) and no remainder: an
 /// approximation, made rigorous by the caller's own remainder bound.
@@ -222,23 +227,64 @@ pub(crate) fn touchdown_models<const K: usize>(
     Ok((model, range))
 }
 
-/// Integrate the models `x` with a common θ ([`tm_integrate`]) to `10⁻¹²` below the range of
-/// the event angle `target(ζ)`, then advance every trajectory onto its own `target(ζ)`
-/// ([`tm_advance`]). Returns the models, the steps and the time elapsed; an error says whether
-/// it came from the partial step (1) or the integration (0).
+/// Integrate the set `x` with a common θ ([`tm_integrate`]) to `10⁻¹²` below the range of
+/// the event angle `target(ζ)`, then advance every trajectory onto its own `target(ζ)`: with
+/// `keep`, the set itself ([`tm_advance_set`]: the components' errors keep their correlation
+/// into the next phase, §15); else its models ([`tm_advance`]), from which the next phase
+/// restarts. Returns the set, the steps and the time elapsed; an error says whether it came
+/// from the partial step (1) or the integration (0).
 fn onto<const K: usize, F: TmField<K>>(
     field: &F,
-    x: &[Tm<K>],
+    x: TmSet<K>,
     target: Tm<K>,
     opts: &FlowOptions,
-) -> Result<(Vec<Tm<K>>, usize, Interval), (FlowError, usize)> {
-    let len = target.bound().lo() - x[0].bound().hi() - 1e-12;
-    let (set, _, steps, el) =
-        tm_integrate(field, TmSet::from_models(x), len, opts, 0).map_err(|e| (e, 0))?;
-    let xs = set.models();
-    let (y, el2) = tm_advance(field, &xs, target - xs[0], opts.h_max, opts.centre_tol)
-        .map_err(|e| (e.into(), 1))?;
+    keep: bool,
+) -> Result<(TmSet<K>, usize, Interval), (FlowError, usize)> {
+    let len = target.bound().lo() - x.hull()[0].hi() - 1e-12;
+    let (set, _, steps, el) = tm_integrate(field, x, len, opts, 0).map_err(|e| (e, 0))?;
+    // each trajectory's own θ: the polynomial part with the error part as remainder
+    let theta = set.models()[0];
+    let (h, tol) = (opts.h_max, opts.centre_tol);
+    let advanced = if keep {
+        tm_advance_set(field, &set, target - theta, h, tol)
+    } else {
+        let xs = set.models();
+        tm_advance(field, &xs, target - theta, h, tol).map(|(y, el)| (TmSet::from_models(&y), el))
+    };
+    let (y, el2) = advanced.map_err(|e| (e.into(), 1))?;
     Ok((y, steps, el + el2))
+}
+
+/// The set after the impact: the polynomial part `(θ⁺, k P_w, P_w, u)` from the pre-impact
+/// velocities' polynomial part `P_w` and the velocity map `k(ζ)` (models), and an error part
+/// in which the pre-impact velocities' error `e ∈ [e] ⊇ (B r)₁,₂` appears twice, through the
+/// basis columns `(0, k̂ᵀ_{·j}, e_j, 0, 0)`: as `k̂ e` in the post-impact velocities (`k̂ = mid k`,
+/// with `(k − k̂) e ∈ ([k] − k̂)[e]` added to their own entries) and as itself in `w`, which the
+/// second step's correction reads — the two copies keep their correlation
+/// (`proofs/validated-numerics.md` §15). θ⁺ does not depend on the velocities; θ⁺ and `u` take
+/// their models' widths (and `u` the pre-impact error part's rows) on unit columns. No QR
+/// here: the map `e ↦ (k e, e)` has rank 2, and a QR of it would fill the other columns with
+/// rounding noise that later steps mix into θ.
+fn after_impact<const K: usize>(x: &TmSet<K>, theta_plus: Tm<K>, k: &[[Tm<K>; 2]; 2]) -> TmSet<K> {
+    let xm = x.models();
+    let pw = [x.p[1], x.p[2]];
+    let kw = |r: usize| k[r][0] * pw[0] + k[r][1] * pw[1];
+    let models = [theta_plus, kw(0), kw(1), pw[0], pw[1], xm[5], xm[6]];
+    let (p, mut r): (Vec<_>, Vec<_>) = models.iter().map(split).unzip();
+    let b = IMatrix::from_f64(&x.basis);
+    let e: Vec<Interval> = (1..3).map(|i| vdot(b.row(i), &x.r)).collect();
+    let kb: [[Interval; 2]; 2] = std::array::from_fn(|i| std::array::from_fn(|j| k[i][j].bound()));
+    let n = models.len();
+    let mut basis = nalgebra::DMatrix::identity(n, n);
+    for i in 0..2 {
+        for j in 0..2 {
+            let mid = kb[i][j].mid();
+            basis[(1 + i, 3 + j)] = mid;
+            r[1 + i] += (kb[i][j] - Interval::point(mid)) * e[j];
+        }
+        r[3 + i] += e[i];
+    }
+    TmSet { p, basis, r }
 }
 
 /// The second step's phase A with the post-impact quantities as models (the tape's
@@ -358,8 +404,13 @@ impl ValidatedGait<'_> {
             ));
         }
         let imp = self.first_impact().map_err(model)?;
-        let mut x = Self::initial_models_of::<K>(&imp, z).map_err(model)?;
-        let u = [x[5], x[6]];
+        let x0 = Self::initial_models_of::<K>(&imp, z).map_err(model)?;
+        let u = [x0[5], x0[6]];
+        let mut x = TmSet::from_models(&x0);
+        // under a force, the error part stays a set across the events and the impact (§15);
+        // force-free, each phase restarts from the models, as before §15 (measured slightly
+        // tighter there: the error part is then truncation, not a correlated deviation)
+        let keep = self.force_bound > 0.0;
         let mut imp = imp;
         let mut post: Vec<Tm<K>> = Vec::new();
         let mut steps = 0;
@@ -384,32 +435,51 @@ impl ValidatedGait<'_> {
             let mut elapsed = Interval::ZERO;
             if index == 1 {
                 // from θ⁺(ζ) to the top of its range, then a common θ
-                let top = x[0].bound().hi();
-                let tau = Tm::constant(Interval::point(top)) - x[0];
-                let (y, el) = tm_advance(&fa, &x, tau, opts.h_max, opts.centre_tol)
-                    .map_err(flow_err("phase A (start at θ⁺)"))?;
+                let theta = x.models()[0];
+                let top = theta.bound().hi();
+                let tau = Tm::constant(Interval::point(top)) - theta;
+                let (y, el) = if keep {
+                    tm_advance_set(&fa, &x, tau, opts.h_max, opts.centre_tol)
+                } else {
+                    tm_advance(&fa, &x.models(), tau, opts.h_max, opts.centre_tol).map(
+                        |(mut y, el)| {
+                            // every trajectory is at `top` (τ holds θ⁺'s remainder)
+                            y[0] = Tm::constant(Interval::point(top));
+                            (TmSet::from_models(&y), el)
+                        },
+                    )
+                }
+                .map_err(flow_err("phase A (start at θ⁺)"))?;
                 x = y;
-                x[0] = Tm::constant(Interval::point(top));
                 elapsed += el;
             }
             // phase A to σ = 1, phase B to the touchdown θ_td(ζ)
             let theta_a =
                 Interval::point(a.base.theta_plus) + a.span() * Interval::point(CORRECTION_SPAN);
-            let (y, n, el) = onto(&fa, &x, Tm::constant(theta_a), opts).map_err(|(e, last)| {
-                fail(["phase A (σ < 1)", "phase A (onto σ = 1)"][last])(e)
-            })?;
+            let (y, n, el) =
+                onto(&fa, x, Tm::constant(theta_a), opts, keep).map_err(|(e, last)| {
+                    fail(["phase A (σ < 1)", "phase A (onto σ = 1)"][last])(e)
+                })?;
             (x, steps, elapsed) = (y, steps + n, elapsed + el);
-            trace(["step 1, σ = 1", "step 2, σ = 1"][index], &x);
+            trace(["step 1, σ = 1", "step 2, σ = 1"][index], &x.models());
+            if keep && index == 1 {
+                // the correction, which reads w, is over: phase B restarts from the models
+                // (measured: G0's forced box ends 1.3× tighter so, §15)
+                x = TmSet::from_models(&x.models());
+            }
             let b = self.step(index, &imp, Phase::Nominal);
             let (td, range) =
                 touchdown_models(&b, u, theta_a).map_err(flow_err("phase B (touchdown)"))?;
             check_phase_limit(&b, range).map_err(model)?;
             touchdowns[index] = range;
-            let (y, n, el) = onto(&b, &x, td, opts).map_err(|(e, last)| {
+            let (y, n, el) = onto(&b, x, td, opts, keep).map_err(|(e, last)| {
                 fail(["phase B (to touchdown)", "phase B (onto the touchdown)"][last])(e)
             })?;
             (x, steps, elapsed) = (y, steps + n, elapsed + el);
-            trace(["step 1, touchdown", "step 2, touchdown"][index], &x);
+            trace(
+                ["step 1, touchdown", "step 2, touchdown"][index],
+                &x.models(),
+            );
             durations[index] = elapsed;
             if elapsed.hi() >= t_max {
                 return Err(StrideFailure::Model(format!(
@@ -425,7 +495,8 @@ impl ValidatedGait<'_> {
             let q = Step::config(td, &cv);
             let im = impact_of(self.biped, &q, &surface_velocity_basis(&cv), solve_models)
                 .map_err(model)?;
-            let w = [x[1], x[2]];
+            let xm = x.models();
+            let w = [xm[1], xm[2]];
             let lin = |row: &[Tm<K>; 2]| (row[0] * w[0] + row[1] * w[1]).bound();
             let fz = lin(&im.impulse[2]);
             if fz.lo() <= 0.0 {
@@ -441,9 +512,13 @@ impl ValidatedGait<'_> {
                     arg: vz,
                 }));
             }
-            let kw = |r: usize| im.k[r][0] * w[0] + im.k[r][1] * w[1];
-            x = vec![im.q[1], kw(0), kw(1), w[0], w[1], u[0], u[1]];
-            trace("after the impact", &x);
+            x = if keep {
+                after_impact(&x, im.q[1], &[im.k[0], im.k[1]])
+            } else {
+                let kw = |r: usize| im.k[r][0] * w[0] + im.k[r][1] * w[1];
+                TmSet::from_models(&[im.q[1], kw(0), kw(1), w[0], w[1], u[0], u[1]])
+            };
+            trace("after the impact", &x.models());
             post = (1..9)
                 .map(|i| im.q[i])
                 .chain((1..9).flat_map(|i| im.k[i]))
@@ -455,9 +530,10 @@ impl ValidatedGait<'_> {
                 impulse: im.impulse.map(|r| r.map(|t| t.bound())),
             };
         }
+        let xm = x.models();
         Ok(ModelStride {
             z,
-            out: [x[1], x[2]],
+            out: [xm[1], xm[2]],
             steps,
             touchdowns,
             durations,
@@ -473,6 +549,95 @@ mod tests {
     /// `x(ζ) = A(ζ)⁻¹ b(ζ)` for a 2×2 system with entries affine in `ζ` (Cramer's rule by
     /// hand): the models contain the exact solution at grid points, narrowly, and a system
     /// singular at the centre is refused.
+    /// [`after_impact`] on a pre-impact set whose velocity error is correlated (a rotated
+    /// box): the true post-impact states `(θ⁺, k w, w, u)` — `w` at the error's corners, `k`
+    /// at its interval's ends — lie in the new set, and `q̇⁺ − k̂ w` is narrow over the new
+    /// error part (only `([k] − k̂)[e]` is left), where the models' route (independent
+    /// remainders on `q̇⁺` and `w`) makes it `(|k̂| + 1)`-times the error wide.
+    #[test]
+    fn the_impact_keeps_one_error_for_both_copies_of_the_velocities() {
+        let pt = Interval::point;
+        let z = [
+            Interval::centered(-0.3, 0.01),
+            Interval::centered(1.38, 0.01),
+        ];
+        let v = |i: usize| Tm::<6>::var(z[i], i);
+        let c = |x: f64| Tm::<6>::constant(pt(x));
+        let (d, cs, sn) = (1e-4, 0.8, 0.6);
+        let mut basis = nalgebra::DMatrix::identity(DIM, DIM);
+        basis[(1, 1)] = cs;
+        basis[(1, 2)] = -sn;
+        basis[(2, 1)] = sn;
+        basis[(2, 2)] = cs;
+        let mut r = vec![Interval::ZERO; DIM];
+        r[1] = Interval::new(-d, d);
+        r[2] = Interval::new(-d / 2.0, d / 2.0);
+        let pre = TmSet {
+            p: vec![c(0.34), v(0), v(1), c(-0.3), c(1.38), v(0), v(1)],
+            basis,
+            r,
+        };
+        let k = [
+            [
+                Tm::constant(Interval::new(0.9, 0.9 + 1e-7))
+                    + Tm::var(Interval::centered(0.0, 0.01), 0),
+                c(0.2),
+            ],
+            [c(-0.1), Tm::constant(Interval::new(1.1, 1.1 + 1e-7))],
+        ];
+        let theta_plus = c(-0.3) + Tm::var(Interval::centered(0.0, 1e-3), 1);
+        let post = after_impact(&pre, theta_plus, &k);
+        for zeta in [[0.0, 0.0], [1.0, -1.0], [-1.0, 1.0], [0.4, 0.7]] {
+            let e = post.at(zeta);
+            let w0 = [pre.p[1].eval(zeta).mid(), pre.p[2].eval(zeta).mid()];
+            for (a, b) in [(d, d / 2.0), (d, -d / 2.0), (-d, d / 2.0), (-d, -d / 2.0)] {
+                let w = [w0[0] + cs * a - sn * b, w0[1] + sn * a + cs * b];
+                for end in [0, 1] {
+                    let kk = |i: usize, j: usize| {
+                        let x = k[i][j].eval(zeta);
+                        if end == 0 { x.lo() } else { x.hi() }
+                    };
+                    let x = [
+                        theta_plus.eval(zeta).mid(),
+                        kk(0, 0) * w[0] + kk(0, 1) * w[1],
+                        kk(1, 0) * w[0] + kk(1, 1) * w[1],
+                        w[0],
+                        w[1],
+                        pre.p[5].eval(zeta).mid(),
+                        pre.p[6].eval(zeta).mid(),
+                    ];
+                    assert!(
+                        (0..DIM).all(|i| e[i].inflate(1e-12).contains(x[i])),
+                        "ζ {zeta:?}, corner ({a}, {b}), k end {end}: {e:?} misses {x:?}"
+                    );
+                }
+            }
+        }
+        // q̇⁺₁ − k̂₀₀ w₀ − k̂₀₁ w₁ over the error part: Σⱼ (B₁ⱼ − k̂₀₀ B₃ⱼ − k̂₀₁ B₄ⱼ) rⱼ
+        let kh = [k[0][0].bound().mid(), k[0][1].bound().mid()];
+        let bi = IMatrix::from_f64(&post.basis);
+        let g: Vec<Interval> = (0..DIM)
+            .map(|j| bi[(1, j)] - pt(kh[0]) * bi[(3, j)] - pt(kh[1]) * bi[(4, j)])
+            .collect();
+        let kept = vdot(&g, &post.r).width();
+        let boxed = TmSet::from_models(&post.models());
+        let bb = IMatrix::from_f64(&boxed.basis);
+        let g: Vec<Interval> = (0..DIM)
+            .map(|j| bb[(1, j)] - pt(kh[0]) * bb[(3, j)] - pt(kh[1]) * bb[(4, j)])
+            .collect();
+        let lost = vdot(&g, &boxed.r).width();
+        // ([k] − k̂)[e] (0.01 · 1.1e-4 each way) and k's own widths times P_w are all that is
+        // left: measured 0.022 d, against 4.8 d for the models' route
+        assert!(
+            kept < 0.03 * d,
+            "q̇⁺ − k̂ w over the new error part: {kept:e}"
+        );
+        assert!(
+            lost > 3.0 * d,
+            "the same over the models' remainders: {lost:e}"
+        );
+    }
+
     #[test]
     fn model_solve_contains_cramer() {
         let v = |j: usize, r: f64| Tm::<4>::var(Interval::centered(0.0, r), j);
