@@ -197,6 +197,22 @@ fn symmetric(d: &[f64]) -> IVec {
     d.iter().map(|&d| Interval::new(-d, d)).collect()
 }
 
+/// The error part `J B r + err` re-wrapped (QR; a box when the QR's inverse fails).
+fn carry<const K: usize>(j: &IMatrix, set: &TmSet<K>, err: &[Interval]) -> R<(DMatrix<f64>, IVec)> {
+    let n = set.dim();
+    let ab = j.mul(&IMatrix::from_f64(&set.basis));
+    let (basis, r) = match LohnerSet::wrap_qr(&ab, &set.r, err) {
+        Some(qr) => qr,
+        None => (DMatrix::identity(n, n), vadd(&ab.mul_vec(&set.r), err)),
+    };
+    if !r.iter().all(|x| x.is_bounded()) {
+        return Err(IntervalError::Singular(
+            "unbounded error part in the Taylor-model set".into(),
+        ));
+    }
+    Ok((basis, r))
+}
+
 /// A field whose Taylor coefficients can be computed on Taylor models (through the tape).
 pub trait TmField<const K: usize>: IntervalField {
     /// Enclosures (as models in `ζ`) of the Taylor coefficients `x_0 … x_order` of the solution
@@ -276,7 +292,6 @@ pub fn tm_step<const K: usize, F: TmField<K>>(
     let (Some(y), Some(j)) = (poly?, jac?) else {
         return Ok(None);
     };
-    let n = y.len();
     let (p, mut err): (Vec<_>, Vec<_>) = y.iter().map(split).unzip();
     // with an input: every solution of the inclusion is within ±d of the input-free image
     let e = match input_deviation(field, &hull, h) {
@@ -287,16 +302,7 @@ pub fn tm_step<const K: usize, F: TmField<K>>(
         Ok(None) => e,
         Err(_) => return Ok(None),
     };
-    let ab = j.mul(&IMatrix::from_f64(&set.basis));
-    let (basis, r) = match LohnerSet::wrap_qr(&ab, &set.r, &err) {
-        Some(qr) => qr,
-        None => (DMatrix::identity(n, n), vadd(&ab.mul_vec(&set.r), &err)),
-    };
-    if !r.iter().all(|x| x.is_bounded()) {
-        return Err(IntervalError::Singular(
-            "unbounded error part in the Taylor-model set".into(),
-        ));
-    }
+    let (basis, r) = carry(&j, set, &err)?;
     Ok(Some((TmSet { p, basis, r }, j, e)))
 }
 
@@ -515,7 +521,6 @@ pub fn tm_advance_set<const K: usize, F: TmField<K>>(
     let m = free.jacobian(&e)?;
     let w = super::flow::apriori_variational(&m, h).ok_or_else(no_box)?;
     let j = super::flow::flow_jacobian(&free, &hull, &e, &m, &w, Interval::new(0.0, h))?;
-    let n = y.len();
     let (p, mut err): (Vec<_>, Vec<_>) = y.iter().map(split).unzip();
     // the input: its deviation over a part of length ≤ τ̄ bounds every trajectory's
     let e = match input_deviation(field, &hull, h)? {
@@ -525,16 +530,7 @@ pub fn tm_advance_set<const K: usize, F: TmField<K>>(
         }
         None => e,
     };
-    let ab = j.mul(&IMatrix::from_f64(&set.basis));
-    let (basis, r) = match LohnerSet::wrap_qr(&ab, &set.r, &err) {
-        Some(qr) => qr,
-        None => (DMatrix::identity(n, n), vadd(&ab.mul_vec(&set.r), &err)),
-    };
-    if !r.iter().all(|x| x.is_bounded()) {
-        return Err(IntervalError::Singular(
-            "unbounded error part in the Taylor-model set".into(),
-        ));
-    }
+    let (basis, r) = carry(&j, set, &err)?;
     Ok((TmSet { p, basis, r }, elapsed_over(field, &e, tb)?))
 }
 
