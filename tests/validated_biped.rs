@@ -140,6 +140,45 @@ fn a_committed_enclosure_contains_the_float_strides_and_flags_a_wrong_fit() {
     );
 }
 
+/// What the two certificate modules share: opening a committed certificate, the committed
+/// stride cache, a silent progress sink, rationals, and "recheck refuses this edit".
+mod signed {
+    use safeswitch::biped::validated::{Source, recheck};
+    use safeswitch::fit::Cache;
+    use serde_json::Value;
+
+    pub const CACHE: &str = "tests/data/stride-cache";
+
+    pub struct Quiet;
+    impl safeswitch::jobs::Progress for Quiet {
+        fn line(&self, _: &str) {}
+    }
+
+    /// The payload of the committed certificate `cert`, opened with its public key `key`.
+    pub fn open(cert: &str, key: &str) -> Value {
+        let bytes = std::fs::read(cert).unwrap();
+        let key = safeswitch::cert::envelope::read_public_key(std::path::Path::new(key)).unwrap();
+        safeswitch_kernel::envelope::open_envelope(&bytes, &key).unwrap()
+    }
+
+    pub fn cache() -> Cache {
+        Cache::new(CACHE.into())
+    }
+
+    pub fn q(s: &Value) -> num_rational::BigRational {
+        safeswitch::rational::parse_rational(s.as_str().unwrap()).unwrap()
+    }
+
+    /// `recheck` (cache only) on `body` changed by `edit` must fail with a message containing
+    /// `why`.
+    pub fn refused(mut body: Value, edit: impl Fn(&mut Value), why: &str) {
+        edit(&mut body);
+        let c = cache();
+        let e = recheck(&body, Source::CacheOnly(&c), &|_| {}).unwrap_err();
+        assert!(e.contains(why), "expected {why:?} in: {e}");
+    }
+}
+
 /// The validated certificate (`certificates/biped3d-validated.json`, `certify --gaits G0,G1
 /// --validated-region 1.2e-2`): the kernel accepts it with the validated residual spent in its
 /// force budget, and `verify --recheck-residual` re-derives the `validated` section — here from
@@ -147,33 +186,18 @@ fn a_committed_enclosure_contains_the_float_strides_and_flags_a_wrong_fit() {
 /// ~20 min per box, which the README's run measures) — and refuses every tampered section.
 mod validated_certificate {
     use safeswitch::biped::validated::{LABEL, Source, recheck};
-    use safeswitch::fit::Cache;
     use safeswitch::jobs::{self, verify::VerifyOptions};
     use serde_json::{Value, json};
     use std::process::Command;
     use std::sync::Mutex;
 
+    use super::signed::{CACHE, Quiet, cache, q};
+
     const CERT: &str = "certificates/biped3d-validated.json";
     const PUB: &str = "certificates/biped3d-validated.pub";
-    const CACHE: &str = "tests/data/stride-cache";
-
-    struct Quiet;
-    impl jobs::Progress for Quiet {
-        fn line(&self, _: &str) {}
-    }
 
     fn body() -> Value {
-        let bytes = std::fs::read(CERT).unwrap();
-        let key = safeswitch::cert::envelope::read_public_key(std::path::Path::new(PUB)).unwrap();
-        safeswitch_kernel::envelope::open_envelope(&bytes, &key).unwrap()
-    }
-
-    fn cache() -> Cache {
-        Cache::new(CACHE.into())
-    }
-
-    fn q(s: &Value) -> num_rational::BigRational {
-        safeswitch::rational::parse_rational(s.as_str().unwrap()).unwrap()
+        super::signed::open(CERT, PUB)
     }
 
     #[test]
@@ -238,11 +262,7 @@ mod validated_certificate {
 
     /// `recheck` on the body changed by `edit` must fail with a message containing `why`.
     fn refused(edit: impl Fn(&mut Value), why: &str) {
-        let mut b = body();
-        edit(&mut b);
-        let c = cache();
-        let e = recheck(&b, Source::CacheOnly(&c), &|_| {}).unwrap_err();
-        assert!(e.contains(why), "expected {why:?} in: {e}");
+        super::signed::refused(body(), edit, why)
     }
 
     #[test]
@@ -444,28 +464,17 @@ mod validated_force_certificate {
         Source, cached_enclosure, read_settings, recheck, validated_gait,
     };
     use safeswitch::biped::{Biped, ConstantForce, GaitFile, StepOptions, stride};
-    use safeswitch::fit::Cache;
     use safeswitch::interval::Interval;
     use safeswitch::jobs::{self, verify::VerifyOptions};
     use serde_json::{Value, json};
 
+    use super::signed::{Quiet, cache, q};
+
     const CERT: &str = "certificates/biped3d-validated-force.json";
     const PUB: &str = "certificates/biped3d-validated-force.pub";
-    const CACHE: &str = "tests/data/stride-cache";
-
-    struct Quiet;
-    impl jobs::Progress for Quiet {
-        fn line(&self, _: &str) {}
-    }
 
     fn body() -> Value {
-        let bytes = std::fs::read(CERT).unwrap();
-        let key = safeswitch::cert::envelope::read_public_key(std::path::Path::new(PUB)).unwrap();
-        safeswitch_kernel::envelope::open_envelope(&bytes, &key).unwrap()
-    }
-
-    fn q(s: &Value) -> num_rational::BigRational {
-        safeswitch::rational::parse_rational(s.as_str().unwrap()).unwrap()
+        super::signed::open(CERT, PUB)
     }
 
     #[test]
@@ -512,7 +521,7 @@ mod validated_force_certificate {
 
     #[test]
     fn both_parts_recheck_from_the_committed_enclosures() {
-        let c = Cache::new(CACHE.into());
+        let c = cache();
         let r = recheck(&body(), Source::CacheOnly(&c), &|_| {}).unwrap();
         let b = body();
         let fr = r.force.as_ref().expect("the forced part rechecked");
@@ -530,11 +539,7 @@ mod validated_force_certificate {
     }
 
     fn refused(edit: impl Fn(&mut Value), why: &str) {
-        let mut b = body();
-        edit(&mut b);
-        let c = Cache::new(CACHE.into());
-        let e = recheck(&b, Source::CacheOnly(&c), &|_| {}).unwrap_err();
-        assert!(e.contains(why), "expected {why:?} in: {e}");
+        super::signed::refused(body(), edit, why)
     }
 
     #[test]
@@ -612,7 +617,7 @@ mod validated_force_certificate {
             Interval::new(zb(0, 0), zb(0, 1)),
             Interval::new(zb(1, 0), zb(1, 1)),
         ];
-        let cache = Cache::new(CACHE.into());
+        let cache = cache();
         let forced = cached_enclosure(&validated_gait(&biped, g, &sf).unwrap(), &sf, z, &cache)
             .expect("the committed forced enclosure");
         let free = cached_enclosure(&validated_gait(&biped, g, &s).unwrap(), &s, z, &cache)
