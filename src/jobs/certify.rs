@@ -228,6 +228,17 @@ pub struct ValidatedRow {
     pub bound: f64,
 }
 
+/// One cover's report line (the force-free and the forced covers alike).
+impl std::fmt::Display for ValidatedRow {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "  {}: {} boxes ({} integrated, {} from the stride cache, {:.1} s), bound {:.3e}",
+            self.name, self.boxes, self.integrated, self.from_cache, self.seconds, self.bound
+        )
+    }
+}
+
 #[derive(Clone, Debug, Serialize)]
 pub struct BipedGaitRow {
     pub name: String,
@@ -1155,11 +1166,7 @@ impl fmt::Display for CertifyReport {
                 v.bound, v.bound_approx
             )?;
             for g in &v.gaits {
-                writeln!(
-                    f,
-                    "  {}: {} boxes ({} integrated, {} from the stride cache, {:.1} s), bound {:.3e}",
-                    g.name, g.boxes, g.integrated, g.from_cache, g.seconds, g.bound
-                )?;
+                writeln!(f, "{g}")?;
             }
             if let Some(fb) = v.force_bound {
                 writeln!(
@@ -1167,11 +1174,7 @@ impl fmt::Display for CertifyReport {
                     "validated residual under every horizontal pelvis force |F(t)| ≤ {fb:.3e} N (the differential inclusion; e + g1·F̄ spends it):"
                 )?;
                 for g in &v.force_gaits {
-                    writeln!(
-                        f,
-                        "  {}: {} boxes ({} integrated, {} from the stride cache, {:.1} s), bound {:.3e}",
-                        g.name, g.boxes, g.integrated, g.from_cache, g.seconds, g.bound
-                    )?;
+                    writeln!(f, "{g}")?;
                 }
             }
         }

@@ -256,9 +256,7 @@ impl fmt::Display for VerifyReport {
                 f,
                 "RECHECKED the validated residual: bound {} (≈ {:.3e}) holds on every box:",
                 r.bound,
-                crate::rational::to_f64(
-                    &crate::rational::parse_rational(&r.bound).unwrap_or_default()
-                )
+                approx(&r.bound)
             )?;
             for g in &r.gaits {
                 writeln!(
@@ -273,9 +271,7 @@ impl fmt::Display for VerifyReport {
                     "RECHECKED under every pelvis force |F(t)| ≤ {} N: bound {} (≈ {:.3e}) holds on every box, and the budget spends it:",
                     fr.force_bound,
                     fr.bound,
-                    crate::rational::to_f64(
-                        &crate::rational::parse_rational(&fr.bound).unwrap_or_default()
-                    )
+                    approx(&fr.bound)
                 )?;
                 for g in &fr.gaits {
                     writeln!(
@@ -291,3 +287,9 @@ impl fmt::Display for VerifyReport {
 }
 
 impl Report for VerifyReport {}
+
+/// A rational bound's float approximation for a report line (0 if it does not parse: the
+/// recheck that produced it has already parsed it).
+fn approx(q: &str) -> f64 {
+    crate::rational::to_f64(&crate::rational::parse_rational(q).unwrap_or_default())
+}
